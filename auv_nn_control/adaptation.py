@@ -1,0 +1,156 @@
+# Copyright 2026 The auv_nn_control Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Weight adaptation laws for the LPNN (paper eq. 17 and robust variants).
+
+The law is ``W_dot = Gamma (phi s^T - rho W)`` with the leakage ``rho``:
+
+- ``sigma`` (the paper): ``rho = alpha``;
+- ``e_mod`` (Narendra and Annaswamy): ``rho = alpha ||s||``.
+
+Options, all off by default except what the paper uses:
+
+- ``gamma``: adaptation gain, a scalar or one value per basis entry (diagonal Gamma);
+- ``w_max``: projection onto the Frobenius ball ``||W||_F <= w_max`` after every step;
+- ``dead_zone``: no adaptation while ``||s|| < dead_zone``;
+- ``freeze_on_saturation``: no adaptation while an actuated DOF saturates.
+
+Discretisation: with ``phi`` and ``s`` held over the step (zero-order hold) the law is a
+linear ODE per row of W and is integrated exactly,
+``W <- e^(-Gamma rho dt) W + (1 - e^(-Gamma rho dt)) / rho * phi s^T``; this equals the
+paper's continuous law for piecewise-constant inputs and, unlike explicit Euler, cannot
+overshoot for any dt.  ``method='euler'`` gives ``W <- W + dt Gamma (phi s^T - rho W)``.
+"""
+
+from dataclasses import dataclass
+import math
+from typing import Union
+
+import numpy as np
+
+from auv_nn_control.basis import N_BASIS
+
+__all__ = ['AdaptationConfig', 'AdaptationError', 'adapt', 'LAWS']
+
+LAWS = ('sigma', 'e_mod')
+METHODS = ('exact', 'euler')
+
+
+class AdaptationError(ValueError):
+    """Invalid adaptation configuration or input."""
+
+
+@dataclass(frozen=True)
+class AdaptationConfig:
+    """
+    Configuration of the adaptation law.
+
+    Attributes
+    ----------
+    law : str
+        ``'sigma'`` (paper) or ``'e_mod'``.
+    alpha : float
+        Leakage gain (1/s for sigma-modification), >= 0.
+    gamma : float or ndarray, shape (68,)
+        Adaptation gain (Gamma = gamma I by default; the paper uses 1).
+    w_max : float
+        Projection bound on ||W||_F; ``inf`` disables it.
+    dead_zone : float
+        ||s|| below which adaptation stops; 0 disables it.
+    freeze_on_saturation : bool
+        Stop adapting while the actuators saturate.
+    method : str
+        ``'exact'`` (zero-order-hold exact) or ``'euler'``.
+
+    """
+
+    law: str = 'sigma'
+    alpha: float = 0.05
+    gamma: Union[float, np.ndarray] = 1.0
+    w_max: float = math.inf
+    dead_zone: float = 0.0
+    freeze_on_saturation: bool = False
+    method: str = 'exact'
+
+    def __post_init__(self):
+        if self.law not in LAWS:
+            raise AdaptationError(f'adaptation.law: must be one of {LAWS}, got {self.law!r}')
+        if self.method not in METHODS:
+            raise AdaptationError(
+                f'adaptation.method: must be one of {METHODS}, got {self.method!r}')
+        if not (math.isfinite(self.alpha) and self.alpha >= 0.0):
+            raise AdaptationError(f'adaptation.alpha: must be finite and >= 0, got {self.alpha}')
+        g = np.asarray(self.gamma, dtype=float)
+        if g.shape not in ((), (N_BASIS,)) or not np.all(np.isfinite(g)) or np.any(g < 0.0):
+            raise AdaptationError(
+                f'adaptation.gamma: must be a scalar or {N_BASIS} finite values >= 0, got '
+                f'shape {g.shape}')
+        if not (self.w_max > 0.0):
+            raise AdaptationError(f'adaptation.w_max: must be > 0 (inf = off), got {self.w_max}')
+        if not (math.isfinite(self.dead_zone) and self.dead_zone >= 0.0):
+            raise AdaptationError(
+                f'adaptation.dead_zone: must be finite and >= 0, got {self.dead_zone}')
+
+    @property
+    def gamma_column(self) -> np.ndarray:
+        """Return Gamma's diagonal as a column, shape (68, 1) or (1, 1)."""
+        g = np.asarray(self.gamma, dtype=float)
+        return g.reshape(-1, 1) if g.ndim else g.reshape(1, 1)
+
+
+def adapt(W: np.ndarray, phi: np.ndarray, s: np.ndarray, dt: float, cfg: AdaptationConfig,
+          saturated: bool = False) -> tuple:
+    """
+    Advance the weights by one sample.
+
+    Parameters
+    ----------
+    W : ndarray, shape (68, 6)
+        Present weights; not modified.
+    phi : ndarray, shape (68,)
+        Basis at this sample.
+    s : ndarray, shape (6,)
+        Combined error at this sample.
+    dt : float
+        Elapsed time since the previous sample, s (> 0).
+    cfg : AdaptationConfig
+    saturated : bool
+        Whether the actuators saturated at this sample.
+
+    Returns
+    -------
+    W_new : ndarray, shape (68, 6)
+    adapted : bool
+        False when the dead zone or the saturation freeze held the weights.
+
+    """
+    s_norm = float(np.sqrt(s @ s))
+    if s_norm < cfg.dead_zone or (saturated and cfg.freeze_on_saturation):
+        return W, False
+    rho = cfg.alpha if cfg.law == 'sigma' else cfg.alpha * s_norm
+    g = cfg.gamma_column
+    drive = np.outer(phi, s)
+    if cfg.method == 'euler':
+        W_new = W + dt * g * (drive - rho * W)
+    elif rho > 0.0:
+        decay = np.exp(-g * (rho * dt))
+        W_new = decay * W + ((1.0 - decay) / rho) * drive
+    else:
+        W_new = W + (dt * g) * drive
+    if math.isfinite(cfg.w_max):
+        n = float(np.sqrt(np.sum(W_new * W_new)))
+        if n > cfg.w_max:
+            W_new = W_new * (cfg.w_max / n)
+    return W_new, True

@@ -1,0 +1,92 @@
+# Copyright 2026 The auv_nn_control Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The physically built basis of the LPNN (paper eq. 27).
+
+Layout of ``phi`` (68 entries, 0-based slices)::
+
+    [ 0:6 ]   q_ddot                    earth-fixed acceleration  (paper phi_1)
+    [ 6:12]   q_dot                     earth-fixed velocity       (phi_2, first part)
+    [12:48]   kron(q_dot, q_dot)        index 12 + 6 i + j = q_dot_i q_dot_j
+    [48:52]   G = [sin phi, sin theta, cos phi, cos theta]            (phi_3)
+    [52:68]   kron(G, G)                index 52 + 4 i + j = G_i G_j
+
+``q_dot (x) q_dot`` keeps the paper's 36 products, duplicates included, so a weight file is
+interchangeable with the paper's network.
+"""
+
+import numpy as np
+
+__all__ = ['N_BASIS', 'BASIS_LAYOUT', 'basis', 'basis_into', 'basis_labels']
+
+N_BASIS = 68
+BASIS_LAYOUT = (
+    ('q_ddot', 0, 6),
+    ('q_dot', 6, 12),
+    ('q_dot_kron_q_dot', 12, 48),
+    ('G', 48, 52),
+    ('G_kron_G', 52, 68),
+)
+
+
+def basis_into(out: np.ndarray, q: np.ndarray, q_dot: np.ndarray,
+               q_ddot: np.ndarray) -> np.ndarray:
+    """
+    Evaluate phi(q, q_dot, q_ddot) into a preallocated array.
+
+    Parameters
+    ----------
+    out : ndarray, shape (68,) or (N, 68)
+        Filled in place and returned.
+    q, q_dot, q_ddot : ndarray, shape (6,) or (N, 6)
+        Earth-fixed pose (m, rad), velocity and acceleration.
+
+    Returns
+    -------
+    ndarray
+        ``out``.
+
+    """
+    out[..., 0:6] = q_ddot
+    out[..., 6:12] = q_dot
+    out[..., 12:48] = (q_dot[..., :, None] * q_dot[..., None, :]).reshape(q_dot.shape[:-1] + (36,))
+    G = out[..., 48:52]
+    G[..., 0] = np.sin(q[..., 3])
+    G[..., 1] = np.sin(q[..., 4])
+    G[..., 2] = np.cos(q[..., 3])
+    G[..., 3] = np.cos(q[..., 4])
+    out[..., 52:68] = (G[..., :, None] * G[..., None, :]).reshape(G.shape[:-1] + (16,))
+    return out
+
+
+def basis(q: np.ndarray, q_dot: np.ndarray, q_ddot: np.ndarray) -> np.ndarray:
+    """
+    Return phi(q, q_dot, q_ddot), shape (68,) (or (N, 68) for batched inputs).
+
+    See the module docstring for the layout.
+    """
+    q = np.asarray(q, dtype=float)
+    return basis_into(np.empty(q.shape[:-1] + (N_BASIS,)), q, np.asarray(q_dot, dtype=float),
+                      np.asarray(q_ddot, dtype=float))
+
+
+def basis_labels() -> list:
+    """Return a human-readable label for each of the 68 entries, in layout order."""
+    dof = ('x', 'y', 'z', 'phi', 'theta', 'psi')
+    g = ('sin_phi', 'sin_theta', 'cos_phi', 'cos_theta')
+    labels = [f'{d}_ddot' for d in dof] + [f'{d}_dot' for d in dof]
+    labels += [f'{a}_dot*{b}_dot' for a in dof for b in dof]
+    labels += list(g) + [f'{a}*{b}' for a in g for b in g]
+    return labels

@@ -1,0 +1,150 @@
+# Copyright 2026 The auv_nn_control Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The plant: one vehicle, its state, the actuators and the environment.
+
+`Plant.step` applies the actuation mask and wrench limits, integrates the dynamics with
+RK4 over one control period (optionally in sub-steps) and returns the new state with the
+body acceleration evaluated at that state under the same applied wrench, which is what an
+accelerometer would report just before the next command.
+"""
+
+from typing import Optional, Sequence
+
+import numpy as np
+
+from auv_sim.disturbances import OceanCurrent, pulse_wrench, WrenchPulse
+from auv_sim.integrators import rk4_step
+from auv_sim.vehicle import dynamics, Vehicle
+
+__all__ = ['Plant', 'PlantError']
+
+
+class PlantError(ValueError):
+    """Invalid input to the plant (wrong size, not finite, bad step)."""
+
+
+class Plant:
+    """
+    A simulated vehicle.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+    eta0, nu0 : sequence of 6 floats
+        Initial pose (m, rad) and body velocity (m/s, rad/s).
+    current : OceanCurrent, optional
+    pulses : sequence of WrenchPulse, optional
+        External body wrench disturbances.
+    substeps : int
+        RK4 sub-steps per step.
+    effectiveness : sequence of 6 floats, optional
+        Actuator effectiveness per DOF (1 = nominal), applied after the limits.
+
+    """
+
+    def __init__(self, vehicle: Vehicle, eta0: Sequence[float] = (0.0,) * 6,
+                 nu0: Sequence[float] = (0.0,) * 6, current: Optional[OceanCurrent] = None,
+                 pulses: Sequence[WrenchPulse] = (), substeps: int = 1,
+                 effectiveness: Optional[Sequence[float]] = None):
+        self.vehicle = vehicle
+        self.substeps = int(substeps)
+        if self.substeps < 1:
+            raise PlantError(f'Plant: substeps must be >= 1, got {substeps}')
+        self.current = current or OceanCurrent()
+        self.pulses = tuple(pulses)
+        self.effectiveness = (np.ones(6) if effectiveness is None
+                              else np.asarray(effectiveness, dtype=float))
+        self._eta0 = self._vec('eta0', eta0)
+        self._nu0 = self._vec('nu0', nu0)
+        self.params = {'vehicle': vehicle}
+        self.reset()
+
+    @staticmethod
+    def _vec(name: str, value) -> np.ndarray:
+        arr = np.array(value, dtype=float)
+        if arr.shape != (6,):
+            raise PlantError(f'Plant: {name} must have 6 entries, got shape {arr.shape}')
+        if not np.all(np.isfinite(arr)):
+            raise PlantError(f'Plant: {name} must be finite, got {arr.tolist()}')
+        return arr
+
+    def reset(self) -> None:
+        """Return to the initial state at t = 0."""
+        self.t = 0.0
+        self.x = np.concatenate((self._eta0, self._nu0))
+        self.tau_applied = np.zeros(6)
+        self.nu_dot = self.acceleration(self.x, self.tau_applied)
+
+    @property
+    def eta(self) -> np.ndarray:
+        """Pose [x, y, z, phi, theta, psi], m and rad (a copy)."""
+        return self.x[:6].copy()
+
+    @property
+    def nu(self) -> np.ndarray:
+        """Body velocity [u, v, w, p, q, r], m/s and rad/s (a copy)."""
+        return self.x[6:].copy()
+
+    def apply_actuators(self, tau_cmd: np.ndarray) -> np.ndarray:
+        """Return the wrench the actuators deliver for a command: mask, limits, effectiveness."""
+        v = self.vehicle
+        return np.clip(tau_cmd, -v.tau_max, v.tau_max) * v.actuation_mask * self.effectiveness
+
+    def _update_params(self, t: float) -> None:
+        p = self.params
+        p['v_c'] = self.current.value() if self.current.active else None
+        p['tau_dist'] = pulse_wrench(self.pulses, t)
+
+    def acceleration(self, x: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """Return nu_dot at state ``x`` under the applied wrench ``tau``."""
+        self._update_params(getattr(self, 't', 0.0))
+        return dynamics(self.t if hasattr(self, 't') else 0.0, x, tau, self.params)[6:]
+
+    def step(self, tau_cmd: np.ndarray, dt: float):
+        """
+        Advance by ``dt`` under the commanded wrench.
+
+        Parameters
+        ----------
+        tau_cmd : ndarray, shape (6,)
+            Commanded body wrench, N and N m.
+        dt : float
+            Step, s.
+
+        Returns
+        -------
+        x : ndarray, shape (12,)
+            ``[eta, nu]`` at ``t + dt``.
+        nu_dot : ndarray, shape (6,)
+            Body acceleration at the new state under the applied wrench.
+
+        """
+        tau_cmd = np.asarray(tau_cmd, dtype=float)
+        if tau_cmd.shape != (6,):
+            raise PlantError(f'Plant.step: tau must have 6 entries, got shape {tau_cmd.shape}')
+        if not np.all(np.isfinite(tau_cmd)):
+            raise PlantError(f'Plant.step: tau must be finite, got {tau_cmd.tolist()}')
+        if not (dt > 0.0 and np.isfinite(dt)):
+            raise PlantError(f'Plant.step: dt must be finite and > 0, got {dt}')
+        self.tau_applied = self.apply_actuators(tau_cmd)
+        self._update_params(self.t)
+        self.x = rk4_step(dynamics, self.t, self.x, self.tau_applied, self.params, dt,
+                          self.substeps)
+        self.current.advance(dt)
+        self.t += dt
+        self._update_params(self.t)
+        self.nu_dot = dynamics(self.t, self.x, self.tau_applied, self.params)[6:]
+        return self.x.copy(), self.nu_dot.copy()

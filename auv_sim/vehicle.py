@@ -1,0 +1,437 @@
+# Copyright 2026 The auv_nn_control Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Vehicle parameters and the Fossen 6-DOF rigid-body + hydrodynamics model.
+
+The model is
+
+    M_RB nu_dot + C_RB(nu) nu + M_A nu_r_dot + C_A(nu_r) nu_r + D(nu_r) nu_r + g(eta)
+        = tau + tau_dist
+
+with ``nu_r = nu - nu_c`` the velocity relative to an irrotational ocean current
+``nu_c = [R^T v_c, 0, 0, 0]`` (Fossen 2021, ch. 10).  The hydrodynamic force is
+
+    F_h = -D_L nu_r + Q (|nu_r| * nu_r) + u_r (L nu_r)
+
+where ``D_L`` is the linear damping (positive), ``Q`` holds the SNAME quadratic
+derivatives (``X_u|u|`` ...; negative for drag) and ``L`` the lift derivatives
+(``Y_uv``, ``Y_ur``, ``Z_uw``, ``Z_uq``, ``M_uw``, ``M_uq``, ``N_uv``, ``N_ur``;
+body and fin lift added).  Coriolis matrices come from the mass matrices
+(Fossen's parameterisation), so the Munk moments of Prestero's tables C.6-C.8 are
+contained in ``C_A`` and are not added again.
+
+Vehicles are YAML files in ``config/vehicles``; `load_vehicle` validates every field
+and names the file and key on error.
+"""
+
+from dataclasses import dataclass, field
+import math
+import os
+from typing import Any, Mapping
+
+import numpy as np
+import yaml
+
+from auv_sim.kinematics import R_zyx, T_zyx
+
+__all__ = [
+    'ConfigError', 'Vehicle', 'load_vehicle', 'vehicle_from_dict', 'vehicle_dir', 'list_vehicles',
+    'mass_matrix_rb', 'coriolis_times_nu', 'restoring', 'hydro_force', 'GRAVITY',
+]
+
+GRAVITY = 9.81
+DOF_NAMES = ('x', 'y', 'z', 'roll', 'pitch', 'yaw')
+ADDED_MASS_KEYS = {
+    'X_udot': (0, 0), 'Y_vdot': (1, 1), 'Z_wdot': (2, 2), 'K_pdot': (3, 3), 'M_qdot': (4, 4),
+    'N_rdot': (5, 5), 'Y_rdot': (1, 5), 'N_vdot': (5, 1), 'Z_qdot': (2, 4), 'M_wdot': (4, 2),
+}
+QUADRATIC_KEYS = {
+    'X_uu': (0, 0), 'Y_vv': (1, 1), 'Z_ww': (2, 2), 'K_pp': (3, 3), 'M_qq': (4, 4),
+    'N_rr': (5, 5), 'Y_rr': (1, 5), 'Z_qq': (2, 4), 'M_ww': (4, 2), 'N_vv': (5, 1),
+}
+LIFT_KEYS = {
+    'Y_uv': (1, 1), 'Y_ur': (1, 5), 'Z_uw': (2, 2), 'Z_uq': (2, 4),
+    'M_uw': (4, 2), 'M_uq': (4, 4), 'N_uv': (5, 1), 'N_ur': (5, 5),
+}
+
+
+class ConfigError(ValueError):
+    """A configuration file or value is invalid; the message names the file and key."""
+
+
+@dataclass(frozen=True)
+class Vehicle:
+    """
+    Validated vehicle parameters with the matrices the dynamics need precomputed.
+
+    Attributes
+    ----------
+    name : str
+    source : str
+        Citation of the published parameter set.
+    mass : float
+        kg.
+    inertia : ndarray, shape (3, 3)
+        Inertia tensor about the body origin (CO), kg m^2.
+    r_G, r_B : ndarray, shape (3,)
+        Centre of gravity and of buoyancy w.r.t. the body origin, m (FRD).
+    W, B : float
+        Weight and buoyancy, N.
+    M_RB, M_A, M, M_inv : ndarray, shape (6, 6)
+        Rigid-body, added and total mass matrices and the inverse of the total.
+    D_L : ndarray, shape (6,)
+        Linear damping, positive.
+    Q : ndarray, shape (6, 6)
+        Quadratic damping derivatives: force_i += Q[i, j] |nu_j| nu_j.
+    L : ndarray, shape (6, 6)
+        Lift derivatives: force_i += L[i, j] u nu_j.
+    actuation_mask : ndarray, shape (6,)
+        1.0 for a DOF the actuators can push, 0.0 otherwise.
+    tau_max : ndarray, shape (6,)
+        Wrench limits (N, N m); a simulation envelope, see the vehicle file.
+
+    """
+
+    name: str
+    source: str
+    mass: float
+    inertia: np.ndarray
+    r_G: np.ndarray
+    r_B: np.ndarray
+    W: float
+    B: float
+    M_RB: np.ndarray
+    M_A: np.ndarray
+    D_L: np.ndarray
+    Q: np.ndarray
+    L: np.ndarray
+    actuation_mask: np.ndarray
+    tau_max: np.ndarray
+    path: str = ''
+    M: np.ndarray = field(init=False, repr=False)
+    M_inv: np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self):
+        M = self.M_RB + self.M_A
+        object.__setattr__(self, 'M', M)
+        object.__setattr__(self, 'M_inv', np.linalg.inv(M))
+        for arr in (self.inertia, self.r_G, self.r_B, self.M_RB, self.M_A, self.D_L, self.Q,
+                    self.L, self.actuation_mask, self.tau_max, self.M, self.M_inv):
+            arr.setflags(write=False)
+
+    @property
+    def rigid_body_diag(self) -> np.ndarray:
+        """Return diag(m, m, m, I_xx, I_yy, I_zz), the controller's M_RB (DESIGN 2, dev. 1)."""
+        return np.array([self.mass] * 3 + list(np.diag(self.inertia)))
+
+    def replace(self, **changes: Any) -> 'Vehicle':
+        """Return a copy with fields changed (derived matrices are recomputed)."""
+        kwargs = {f: getattr(self, f) for f in self.__dataclass_fields__
+                  if self.__dataclass_fields__[f].init}
+        kwargs.update(changes)
+        return Vehicle(**kwargs)
+
+
+def mass_matrix_rb(mass: float, inertia: np.ndarray, r_G: np.ndarray) -> np.ndarray:
+    """
+    Return the rigid-body mass matrix about the body origin (Fossen 2021, eq. 3.44).
+
+    Returns
+    -------
+    ndarray, shape (6, 6)
+
+    """
+    S = np.array([[0.0, -r_G[2], r_G[1]], [r_G[2], 0.0, -r_G[0]], [-r_G[1], r_G[0], 0.0]])
+    out = np.zeros((6, 6))
+    out[:3, :3] = mass * np.eye(3)
+    out[:3, 3:] = -mass * S
+    out[3:, :3] = mass * S
+    out[3:, 3:] = inertia
+    return out
+
+
+def coriolis_times_nu(M: np.ndarray, nu: np.ndarray) -> np.ndarray:
+    """
+    Return C(nu) nu for the Coriolis matrix built from a symmetric mass matrix M.
+
+    Uses C(nu) = [[0, -S(a)], [-S(a), -S(b)]], a = M11 nu1 + M12 nu2,
+    b = M21 nu1 + M22 nu2 (Fossen 2021, eq. 3.46), so nu^T C(nu) nu = 0.
+
+    Returns
+    -------
+    ndarray, shape (6,)
+
+    """
+    ab = M @ nu
+    a, b = ab[:3], ab[3:]
+    v1, v2 = nu[:3], nu[3:]
+    return np.concatenate((np.cross(v2, a), np.cross(v1, a) + np.cross(v2, b)))
+
+
+def restoring(vehicle: Vehicle, eta: np.ndarray, W: float = None, B: float = None) -> np.ndarray:
+    """
+    Return the restoring forces g(eta) (Fossen 2021, eq. 4.6), N and N m.
+
+    ``W`` and ``B`` override the vehicle's values (a payload drop changes them at run time).
+    """
+    W = vehicle.W if W is None else W
+    B = vehicle.B if B is None else B
+    sphi, cphi = math.sin(eta[3]), math.cos(eta[3])
+    sth, cth = math.sin(eta[4]), math.cos(eta[4])
+    xg, yg, zg = vehicle.r_G
+    xb, yb, zb = vehicle.r_B
+    return np.array([
+        (W - B) * sth,
+        -(W - B) * cth * sphi,
+        -(W - B) * cth * cphi,
+        -(yg * W - yb * B) * cth * cphi + (zg * W - zb * B) * cth * sphi,
+        (zg * W - zb * B) * sth + (xg * W - xb * B) * cth * cphi,
+        -(xg * W - xb * B) * cth * sphi - (yg * W - yb * B) * sth,
+    ])
+
+
+def hydro_force(vehicle: Vehicle, nu_r: np.ndarray) -> np.ndarray:
+    """
+    Return the damping and lift force F_h(nu_r) = -D(nu_r) nu_r, N and N m.
+
+    Returns
+    -------
+    ndarray, shape (6,)
+
+    """
+    return -vehicle.D_L * nu_r + vehicle.Q @ (np.abs(nu_r) * nu_r) + nu_r[0] * (vehicle.L @ nu_r)
+
+
+# --------------------------------------------------------------------------------------------
+# Loading and validation
+
+
+def vehicle_dir() -> str:
+    """Return the directory of the shipped vehicle files (source tree or installed share)."""
+    here = os.path.dirname(os.path.abspath(__file__))
+    candidates = [os.path.join(os.path.dirname(here), 'config', 'vehicles')]
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        candidates.append(os.path.join(
+            get_package_share_directory('auv_nn_control'), 'config', 'vehicles'))
+    except Exception:  # noqa: B902 - ament index absent or package not installed
+        pass
+    for c in candidates:
+        if os.path.isdir(c):
+            return c
+    raise ConfigError(f'no vehicle directory found (looked in {candidates})')
+
+
+def list_vehicles() -> list:
+    """Return the names of the shipped vehicles."""
+    return sorted(f[:-5] for f in os.listdir(vehicle_dir()) if f.endswith('.yaml'))
+
+
+def _resolve(name_or_path: str, directory: str) -> str:
+    if os.path.isfile(name_or_path):
+        return name_or_path
+    candidate = os.path.join(directory, name_or_path + '.yaml')
+    if os.path.isfile(candidate):
+        return candidate
+    raise ConfigError(f'{name_or_path}: no such file, and no shipped entry of that name in '
+                      f'{directory}')
+
+
+def read_yaml(path: str) -> dict:
+    """Read a YAML mapping, raising ConfigError naming the file on any problem."""
+    try:
+        with open(path, 'r', encoding='utf-8') as f:
+            data = yaml.safe_load(f)
+    except OSError as exc:
+        raise ConfigError(f'{path}: cannot read ({exc.strerror})') from exc
+    except yaml.YAMLError as exc:
+        raise ConfigError(f'{path}: not valid YAML ({exc})') from exc
+    if not isinstance(data, dict):
+        raise ConfigError(f'{path}: top level must be a mapping, got {type(data).__name__}')
+    return data
+
+
+def load_vehicle(name_or_path: str) -> Vehicle:
+    """
+    Load and validate a vehicle file.
+
+    Parameters
+    ----------
+    name_or_path : str
+        A file path or the name of a shipped vehicle (``remus100_prestero`` ...).
+
+    Raises
+    ------
+    ConfigError
+        With the file and key of the first invalid field.
+
+    """
+    path = _resolve(name_or_path, vehicle_dir())
+    return vehicle_from_dict(read_yaml(path), path)
+
+
+class _Checker:
+    def __init__(self, data: Mapping, where: str):
+        self.data = data
+        self.where = where
+
+    def fail(self, key: str, msg: str):
+        raise ConfigError(f'{self.where}: key {key!r}: {msg}')
+
+    def get(self, key: str, default: Any = ...):
+        node = self.data
+        for part in key.split('.'):
+            if not isinstance(node, Mapping) or part not in node:
+                if default is ...:
+                    self.fail(key, 'missing')
+                return default
+            node = node[part]
+        return node
+
+    def number(self, key: str, default: Any = ..., sign: str = '') -> float:
+        v = self.get(key, default)
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            self.fail(key, f'must be a number, got {v!r}')
+        v = float(v)
+        if not math.isfinite(v):
+            self.fail(key, f'must be finite, got {v}')
+        if sign == '+' and v <= 0.0:
+            self.fail(key, f'must be > 0, got {v}')
+        if sign == '>=0' and v < 0.0:
+            self.fail(key, f'must be >= 0, got {v}')
+        if sign == '<=0' and v > 0.0:
+            self.fail(key, f'must be <= 0 (SNAME derivative of a dissipative term), got {v}')
+        return v
+
+    def vector(self, key: str, n: int, default: Any = ..., sign: str = '') -> np.ndarray:
+        v = self.get(key, default)
+        if (not isinstance(v, (list, tuple)) or len(v) != n
+                or any(isinstance(x, bool) or not isinstance(x, (int, float)) for x in v)):
+            self.fail(key, f'must be a list of {n} numbers, got {v!r}')
+        arr = np.array(v, dtype=float)
+        if not np.all(np.isfinite(arr)):
+            self.fail(key, f'must be finite, got {v!r}')
+        if sign == '>=0' and np.any(arr < 0.0):
+            self.fail(key, f'entries must be >= 0, got {v!r}')
+        return arr
+
+    def derivatives(self, key: str, table: Mapping, signs: Mapping = None) -> np.ndarray:
+        section = self.get(key, {})
+        if not isinstance(section, Mapping):
+            self.fail(key, 'must be a mapping of SNAME derivative names to numbers')
+        out = np.zeros((6, 6))
+        for name in section:
+            if name not in table:
+                self.fail(f'{key}.{name}', f'unknown derivative; allowed: {sorted(table)}')
+        for name, (i, j) in table.items():
+            sign = (signs or {}).get(name, '')
+            out[i, j] += self.number(f'{key}.{name}', 0.0, sign)
+        return out
+
+
+def vehicle_from_dict(data: Mapping, where: str = '<dict>') -> Vehicle:
+    """Build a validated Vehicle from a mapping laid out like the shipped YAML files."""
+    c = _Checker(data, where)
+    name = c.get('name')
+    if not isinstance(name, str) or not name:
+        c.fail('name', 'must be a non-empty string')
+    source = c.get('source')
+    if not isinstance(source, str) or not source.strip():
+        c.fail('source', 'must cite the published source of the parameters')
+    mass = c.number('mass', sign='+')
+    inertia_raw = c.get('inertia')
+    if isinstance(inertia_raw, list) and len(inertia_raw) == 3 and all(
+            isinstance(x, (int, float)) for x in inertia_raw):
+        inertia = np.diag(c.vector('inertia', 3, sign='>=0'))
+    else:
+        try:
+            inertia = np.array(inertia_raw, dtype=float)
+        except (TypeError, ValueError):
+            inertia = np.zeros(0)
+        if inertia.shape != (3, 3) or not np.all(np.isfinite(inertia)):
+            c.fail('inertia', 'must be 3 numbers (principal) or a 3x3 matrix')
+    if not np.allclose(inertia, inertia.T) or np.any(np.linalg.eigvalsh(inertia) <= 0.0):
+        c.fail('inertia', 'must be symmetric positive definite')
+    r_G = c.vector('r_G', 3)
+    r_B = c.vector('r_B', 3)
+    W = c.number('weight', sign='+')
+    B = c.number('buoyancy', sign='+')
+    dissipative = {k: '<=0' for k in ('X_uu', 'Y_vv', 'Z_ww', 'K_pp', 'M_qq', 'N_rr')}
+    diag_added = {k: '<=0' for k in ('X_udot', 'Y_vdot', 'Z_wdot', 'K_pdot', 'M_qdot', 'N_rdot')}
+    M_A = -c.derivatives('added_mass', ADDED_MASS_KEYS, diag_added)
+    if not np.allclose(M_A, M_A.T, atol=1e-12):
+        c.fail('added_mass', 'M_A must be symmetric (Y_rdot = N_vdot, Z_qdot = M_wdot)')
+    D_L = c.vector('damping_linear', 6, [0.0] * 6, sign='>=0')
+    Q = c.derivatives('damping_quadratic', QUADRATIC_KEYS, dissipative)
+    L = c.derivatives('lift_body', LIFT_KEYS) + c.derivatives('lift_fin', LIFT_KEYS)
+    mask = c.vector('actuation.mask', 6)
+    if not np.all((mask == 0.0) | (mask == 1.0)):
+        c.fail('actuation.mask', f'entries must be 0 or 1, got {mask.tolist()}')
+    tau_max = c.vector('actuation.tau_max', 6, sign='>=0')
+    if np.any((mask == 1.0) & (tau_max <= 0.0)):
+        c.fail('actuation.tau_max', 'must be > 0 for every actuated DOF')
+    M_RB = mass_matrix_rb(mass, inertia, r_G)
+    M = M_RB + M_A
+    if np.any(np.linalg.eigvalsh(0.5 * (M + M.T)) <= 0.0):
+        c.fail('added_mass', 'M_RB + M_A is not positive definite')
+    return Vehicle(name=name, source=source.strip(), mass=mass, inertia=inertia, r_G=r_G,
+                   r_B=r_B, W=W, B=B, M_RB=M_RB, M_A=M_A, D_L=D_L, Q=Q, L=L,
+                   actuation_mask=mask, tau_max=tau_max, path=where)
+
+
+def dynamics(t: float, x: np.ndarray, u: np.ndarray, params: Mapping) -> np.ndarray:
+    """
+    Return the state derivative in python-control's ``f(t, x, u, params)`` form.
+
+    Parameters
+    ----------
+    t : float
+        Time, s (unused by the autonomous model; disturbances pass through ``params``).
+    x : ndarray, shape (12,)
+        ``[eta, nu]``.
+    u : ndarray, shape (6,)
+        Applied body wrench tau, N and N m.
+    params : mapping
+        ``vehicle`` (Vehicle), optional ``v_c`` (ndarray (3,), NED current, m/s),
+        ``tau_dist`` (ndarray (6,), body disturbance wrench), ``W`` and ``B`` overrides.
+
+    Returns
+    -------
+    ndarray, shape (12,)
+        ``[eta_dot, nu_dot]``.
+
+    """
+    v = params['vehicle']
+    eta, nu = x[:6], x[6:]
+    R = R_zyx(eta[3], eta[4], eta[5])
+    eta_dot = np.empty(6)
+    eta_dot[:3] = R @ nu[:3]
+    eta_dot[3:] = T_zyx(eta[3], eta[4]) @ nu[3:]
+    v_c = params.get('v_c')
+    rhs = u - coriolis_times_nu(v.M_RB, nu) - restoring(v, eta, params.get('W'), params.get('B'))
+    tau_dist = params.get('tau_dist')
+    if tau_dist is not None:
+        rhs = rhs + tau_dist
+    if v_c is None:
+        nu_r = nu
+    else:
+        v_cb = R.T @ v_c
+        nu_r = nu.copy()
+        nu_r[:3] -= v_cb
+        nu_c_dot = np.zeros(6)
+        nu_c_dot[:3] = -np.cross(nu[3:], v_cb)
+        rhs = rhs + v.M_A @ nu_c_dot
+    rhs = rhs - coriolis_times_nu(v.M_A, nu_r) + hydro_force(v, nu_r)
+    return np.concatenate((eta_dot, v.M_inv @ rhs))
