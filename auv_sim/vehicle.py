@@ -48,7 +48,8 @@ from auv_sim.kinematics import R_zyx, T_zyx
 
 __all__ = [
     'ConfigError', 'Vehicle', 'load_vehicle', 'vehicle_from_dict', 'vehicle_dir', 'list_vehicles',
-    'mass_matrix_rb', 'coriolis_times_nu', 'restoring', 'hydro_force', 'GRAVITY',
+    'mass_matrix_rb', 'coriolis_times_nu', 'restoring', 'hydro_force', 'dynamics', 'GRAVITY',
+    'read_yaml',
 ]
 
 GRAVITY = 9.81
@@ -174,10 +175,16 @@ def coriolis_times_nu(M: np.ndarray, nu: np.ndarray) -> np.ndarray:
     ndarray, shape (6,)
 
     """
-    ab = M @ nu
-    a, b = ab[:3], ab[3:]
-    v1, v2 = nu[:3], nu[3:]
-    return np.concatenate((np.cross(v2, a), np.cross(v1, a) + np.cross(v2, b)))
+    a1, a2, a3, b1, b2, b3 = (M @ nu).tolist()
+    u, v, w, p, q, r = nu.tolist()
+    return np.array([
+        q * a3 - r * a2,
+        r * a1 - p * a3,
+        p * a2 - q * a1,
+        v * a3 - w * a2 + q * b3 - r * b2,
+        w * a1 - u * a3 + r * b1 - p * b3,
+        u * a2 - v * a1 + p * b2 - q * b1,
+    ])
 
 
 def restoring(vehicle: Vehicle, eta: np.ndarray, W: float = None, B: float = None) -> np.ndarray:
@@ -431,7 +438,9 @@ def dynamics(t: float, x: np.ndarray, u: np.ndarray, params: Mapping) -> np.ndar
         nu_r = nu.copy()
         nu_r[:3] -= v_cb
         nu_c_dot = np.zeros(6)
-        nu_c_dot[:3] = -np.cross(nu[3:], v_cb)
+        p, q, r = nu[3:].tolist()
+        nu_c_dot[:3] = (r * v_cb[1] - q * v_cb[2], p * v_cb[2] - r * v_cb[0],
+                        q * v_cb[0] - p * v_cb[1])
         rhs = rhs + v.M_A @ nu_c_dot
     rhs = rhs - coriolis_times_nu(v.M_A, nu_r) + hydro_force(v, nu_r)
     return np.concatenate((eta_dot, v.M_inv @ rhs))

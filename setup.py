@@ -1,0 +1,86 @@
+# Copyright 2026 The auv_nn_control Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Build script of the auv_nn_control ament_python package.
+
+The ROS 2 client libraries and message packages are not listed in ``install_requires``: on a
+Jazzy install they come from the system (declared in package.xml), and without one from the
+``ros-jazzy-*`` wheels in requirements-ros.txt.
+"""
+
+from glob import glob
+import os
+
+from setuptools import find_packages
+from setuptools import setup
+
+package_name = 'auv_nn_control'
+
+
+def config_files(sub: str) -> list:
+    """
+    List the files of one config sub-directory, so new files are installed without edits.
+
+    Parameters
+    ----------
+    sub : str
+        Name of the directory under ``config/`` (``vehicles``, ``scenarios`` or ``params``).
+
+    Returns
+    -------
+    list of str
+        Sorted relative paths of the regular files in ``config/<sub>``.
+
+    """
+    return sorted(path for path in glob(os.path.join('config', sub, '*')) if os.path.isfile(path))
+
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=find_packages(exclude=['test*']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+    ] + [
+        (os.path.join('share', package_name, 'config', sub), config_files(sub))
+        for sub in ('vehicles', 'scenarios', 'params')
+    ],
+    install_requires=[
+        'numpy',
+        'pyyaml',
+        'matplotlib',
+        'mcap',
+        'mcap-ros2-support',
+        'rosbags',
+    ],
+    zip_safe=True,
+    maintainer='The auv_nn_control Authors',
+    maintainer_email='maintainers@auv-nn-control.invalid',
+    description='Neural-net adaptive control of autonomous underwater vehicles (ICRA 2002).',
+    license='Apache-2.0',
+    python_requires='>=3.10',
+    tests_require=['pytest'],
+    entry_points={
+        'console_scripts': [
+            'plant_node = auv_sim.ros.plant_node:main',
+            'controller_node = auv_nn_control.ros.controller_node:main',
+            'trajectory_node = auv_nn_control.ros.trajectory_node:main',
+            'recorder_node = auv_nn_control.ros.recorder_node:main',
+            'replay_node = auv_nn_control.ros.replay_node:main',
+            'auv-nn = auv_nn_control.cli:main',
+        ],
+    },
+)

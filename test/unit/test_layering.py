@@ -1,0 +1,191 @@
+# Copyright 2026 The auv_nn_control Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Check the import layering of DESIGN.md section 3 by parsing the sources with ``ast``.
+
+Rules:
+
+1. A core module (any module of ``auv_nn_control`` or ``auv_sim`` outside a ``ros/`` directory)
+   imports neither ``rclpy`` nor a ``*_msgs``, ``*_srvs`` or ``*_interfaces`` package, nor the
+   ``ros`` layer of either package.
+2. No module of ``auv_sim`` imports ``auv_nn_control``.
+3. A core module of ``auv_nn_control`` imports nothing of ``auv_sim`` but ``auv_sim.kinematics``;
+   the tools in ``TOOLS`` (CLI, simulation runners) wire a plant to a controller and may.
+
+Imports inside functions, relative imports and ``importlib.import_module('...')`` or
+``__import__('...')`` calls with a literal name count too.
+"""
+
+import ast
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+PACKAGES = ('auv_nn_control', 'auv_sim')
+ROS_SUFFIXES = ('_msgs', '_srvs', '_interfaces')
+KINEMATICS = 'auv_sim.kinematics'
+# The engineer's tools wire a plant to a controller; they are not controller code.
+TOOLS = ('auv_nn_control.cli', 'auv_nn_control.simulation', 'auv_nn_control.demo',
+         'auv_nn_control.bench', 'auv_nn_control.montecarlo')
+
+
+def _within(name: str, module: str) -> bool:
+    return name == module or name.startswith(module + '.')
+
+
+def imported_names(source: str, module: str, is_package: bool = False) -> list:
+    """
+    List the absolute names of everything a module imports.
+
+    Parameters
+    ----------
+    source : str
+        Python source text of the module.
+    module : str
+        Dotted name of the module, used to resolve relative imports.
+    is_package : bool
+        True if the source is a package's ``__init__.py``.
+
+    Returns
+    -------
+    list of tuple (int, str)
+        Line number and absolute dotted name; ``from a import b`` gives ``a.b``.
+
+    """
+    package = module if is_package else module.rpartition('.')[0]
+    names = []
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.Import):
+            names.extend((node.lineno, alias.name) for alias in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            base = node.module or ''
+            if node.level:
+                parent = package.split('.')[:len(package.split('.')) - node.level + 1]
+                base = '.'.join(parent + ([base] if base else []))
+            names.extend((node.lineno, f'{base}.{alias.name}') for alias in node.names)
+        elif (isinstance(node, ast.Call) and node.args
+              and isinstance(node.args[0], ast.Constant) and isinstance(node.args[0].value, str)
+              and (getattr(node.func, 'id', None) == '__import__'
+                   or getattr(node.func, 'attr', None) == 'import_module')):
+            names.append((node.lineno, node.args[0].value))
+    return names
+
+
+def layering_violations(source: str, path: str) -> list:
+    """
+    Check one source file against the layering rules.
+
+    Parameters
+    ----------
+    source : str
+        Python source text.
+    path : str
+        Path of the file relative to the repository root, with ``/`` separators, for example
+        ``'auv_nn_control/basis.py'``.
+
+    Returns
+    -------
+    list of str
+        One ``'path:line: imports name (rule)'`` message per violation; empty if none.
+
+    """
+    parts = path[:-len('.py')].split('/')
+    is_package = parts[-1] == '__init__'
+    if is_package:
+        parts = parts[:-1]
+    module = '.'.join(parts)
+    top = parts[0]
+    core = 'ros' not in parts[1:]
+    violations = []
+    for line, name in imported_names(source, module, is_package):
+        first = name.split('.')[0]
+        if core and (first == 'rclpy' or first.endswith(ROS_SUFFIXES)):
+            rule = 'core modules must not import ROS'
+        elif core and any(_within(name, pkg + '.ros') for pkg in PACKAGES):
+            rule = 'core modules must not import the ros layer'
+        elif top == 'auv_sim' and first == 'auv_nn_control':
+            rule = 'auv_sim must not import auv_nn_control'
+        elif (core and top == 'auv_nn_control' and first == 'auv_sim'
+              and module not in TOOLS and not _within(name, KINEMATICS)):
+            rule = f'the auv_nn_control core may import only {KINEMATICS} of auv_sim'
+        else:
+            continue
+        violations.append(f'{path}:{line}: imports {name} ({rule})')
+    return violations
+
+
+def source_files() -> list:
+    """
+    List the Python files of both packages.
+
+    Returns
+    -------
+    list of str
+        Sorted paths relative to the repository root, with ``/`` separators.
+
+    """
+    return sorted(
+        path.relative_to(ROOT).as_posix()
+        for pkg in PACKAGES for path in (ROOT / pkg).rglob('*.py'))
+
+
+def test_layering():
+    """Check every module of both packages against the layering rules."""
+    files = source_files()
+    assert 'auv_nn_control/__init__.py' in files and 'auv_sim/__init__.py' in files
+    violations = [
+        message for path in files
+        for message in layering_violations((ROOT / path).read_text(encoding='utf-8'), path)
+    ]
+    assert not violations, 'layering violations:\n' + '\n'.join(violations)
+
+
+@pytest.mark.parametrize('path, source', [
+    ('auv_nn_control/basis.py', 'import rclpy\n'),
+    ('auv_nn_control/basis.py', 'import rclpy.node\n'),
+    ('auv_nn_control/basis.py', 'from std_msgs.msg import Header\n'),
+    ('auv_nn_control/__init__.py', 'from rcl_interfaces.msg import ParameterDescriptor\n'),
+    ('auv_sim/vehicle.py', 'from std_srvs.srv import Trigger\n'),
+    ('auv_sim/vehicle.py', 'def f():\n    from rclpy.node import Node\n    return Node\n'),
+    ('auv_sim/vehicle.py', 'import importlib\nnode = importlib.import_module("rclpy.node")\n'),
+    ('auv_sim/vehicle.py', 'import auv_nn_control.basis\n'),
+    ('auv_sim/ros/plant_node.py', 'from auv_nn_control import controllers\n'),
+    ('auv_nn_control/controllers.py', 'import auv_sim\n'),
+    ('auv_nn_control/controllers.py', 'from auv_sim import vehicle\n'),
+    ('auv_nn_control/controllers.py', 'from auv_sim.simulator import Simulator\n'),
+    ('auv_nn_control/controllers.py', 'from auv_sim.kinematics_extra import J\n'),
+    ('auv_nn_control/cli.py', 'from .ros import conversions\n'),
+    ('auv_nn_control/sub/mod.py', 'from ..ros.conversions import odom_to_arrays\n'),
+])
+def test_checker_flags(path, source):
+    """Check that the checker flags each kind of forbidden import."""
+    assert len(layering_violations(source, path)) == 1
+
+
+@pytest.mark.parametrize('path, source', [
+    ('auv_nn_control/ros/controller_node.py', 'import rclpy\nfrom nav_msgs.msg import Odometry\n'),
+    ('auv_nn_control/ros/controller_node.py', 'from auv_sim.vehicle import VehicleParams\n'),
+    ('auv_sim/ros/plant_node.py', 'from geometry_msgs.msg import WrenchStamped\n'),
+    ('auv_nn_control/basis.py', 'import numpy as np\nfrom . import adaptation\n'),
+    ('auv_nn_control/basis.py', 'from auv_sim.kinematics import J\nimport auv_sim.kinematics\n'),
+    ('auv_nn_control/basis.py', 'from auv_sim import kinematics\n'),
+    ('auv_nn_control/recording.py', 'from mcap_ros2.writer import Writer\n'),
+    ('auv_sim/simulator.py', 'from .vehicle import dynamics\n'),
+    ('auv_nn_control/simulation.py', 'from auv_sim.simulator import Plant\n'),
+])
+def test_checker_allows(path, source):
+    """Check that the checker accepts the imports the layering permits."""
+    assert layering_violations(source, path) == []
