@@ -38,9 +38,8 @@ from dataclasses import dataclass
 import math
 from typing import Union
 
-import numpy as np
-
 from auv_nn_control.basis import N_BASIS
+import numpy as np
 
 __all__ = ['AdaptationConfig', 'AdaptationError', 'adapt', 'LAWS']
 
@@ -86,22 +85,22 @@ class AdaptationConfig:
 
     def __post_init__(self):
         if self.law not in LAWS:
-            raise AdaptationError(f'adaptation.law: must be one of {LAWS}, got {self.law!r}')
+            raise AdaptationError(f'law: must be one of {LAWS}, got {self.law!r}')
         if self.method not in METHODS:
             raise AdaptationError(
-                f'adaptation.method: must be one of {METHODS}, got {self.method!r}')
+                f'method: must be one of {METHODS}, got {self.method!r}')
         if not (math.isfinite(self.alpha) and self.alpha >= 0.0):
-            raise AdaptationError(f'adaptation.alpha: must be finite and >= 0, got {self.alpha}')
+            raise AdaptationError(f'alpha: must be finite and >= 0, got {self.alpha}')
         g = np.asarray(self.gamma, dtype=float)
         if g.shape not in ((), (N_BASIS,)) or not np.all(np.isfinite(g)) or np.any(g < 0.0):
             raise AdaptationError(
-                f'adaptation.gamma: must be a scalar or {N_BASIS} finite values >= 0, got '
+                f'gamma: must be a scalar or {N_BASIS} finite values >= 0, got '
                 f'shape {g.shape}')
         if not (self.w_max > 0.0):
-            raise AdaptationError(f'adaptation.w_max: must be > 0 (inf = off), got {self.w_max}')
+            raise AdaptationError(f'w_max: must be > 0 (inf = off), got {self.w_max}')
         if not (math.isfinite(self.dead_zone) and self.dead_zone >= 0.0):
             raise AdaptationError(
-                f'adaptation.dead_zone: must be finite and >= 0, got {self.dead_zone}')
+                f'dead_zone: must be finite and >= 0, got {self.dead_zone}')
 
     @property
     def gamma_column(self) -> np.ndarray:
@@ -126,6 +125,7 @@ def adapt(W: np.ndarray, phi: np.ndarray, s: np.ndarray, dt: float, cfg: Adaptat
     dt : float
         Elapsed time since the previous sample, s (> 0).
     cfg : AdaptationConfig
+        The law and its options.
     saturated : bool
         Whether the actuators saturated at this sample.
 

@@ -37,11 +37,10 @@ from dataclasses import dataclass, field, replace
 import math
 from typing import Optional
 
-import numpy as np
-
 from auv_nn_control.adaptation import adapt, AdaptationConfig
 from auv_nn_control.basis import basis_into, N_BASIS
 from auv_sim.kinematics import J, J_dot, wrap_angle
+import numpy as np
 
 __all__ = [
     'CONTROLLER_KINDS', 'ControlOutput', 'ControllerConfig', 'ControllerError', 'Controller',

@@ -12,9 +12,7 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""
-Plots of closed-loop runs (matplotlib, Agg backend: no display needed).
-"""
+"""Plots of closed-loop runs (matplotlib, Agg backend: no display needed)."""
 
 from typing import Sequence
 

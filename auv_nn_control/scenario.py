@@ -34,7 +34,7 @@ import os
 from typing import Any, Mapping, Optional
 
 from auv_nn_control.adaptation import AdaptationConfig
-from auv_nn_control.controllers import ControllerConfig
+from auv_nn_control.controllers import ControllerConfig, ControllerError
 from auv_nn_control.trajectories import make_trajectory, Trajectory
 import numpy as np
 import yaml
@@ -173,16 +173,16 @@ _ADAPT_KEYS = {'law', 'alpha', 'gamma', 'w_max', 'dead_zone', 'freeze_on_saturat
 def controller_config_from_dict(c: Mapping, where: str) -> ControllerConfig:
     """Build a ControllerConfig from a scenario's ``controller`` mapping."""
     if not isinstance(c, Mapping):
-        raise ScenarioError(f'{where}: key \'controller\': must be a mapping')
+        raise ScenarioError(f"{where}: key 'controller': must be a mapping")
     unknown = set(c) - _CONTROLLER_KEYS
     if unknown:
-        raise ScenarioError(f'{where}: key \'controller.{sorted(unknown)[0]}\': unknown; '
+        raise ScenarioError(f"{where}: key 'controller.{sorted(unknown)[0]}': unknown; "
                             f'allowed: {sorted(_CONTROLLER_KEYS)}')
     d = ControllerConfig()
     a = c.get('adaptation', {}) or {}
     unknown = set(a) - _ADAPT_KEYS
     if unknown:
-        raise ScenarioError(f'{where}: key \'controller.adaptation.{sorted(unknown)[0]}\': '
+        raise ScenarioError(f"{where}: key 'controller.adaptation.{sorted(unknown)[0]}': "
                             f'unknown; allowed: {sorted(_ADAPT_KEYS)}')
     da = AdaptationConfig()
     k = 'controller.'
@@ -195,20 +195,19 @@ def controller_config_from_dict(c: Mapping, where: str) -> ControllerConfig:
             freeze_on_saturation=bool(a.get('freeze_on_saturation', False)),
             method=a.get('method', da.method))
     except (TypeError, ValueError) as exc:
-        raise ScenarioError(f'{where}: key \'controller.{exc}\'') from exc
-    m = _num(c, 'mass', where, d.m_rb[0], positive=True)
-    inertia = _vec(c, 'inertia', where, d.m_rb[3:], n=3)
+        raise ScenarioError(f'{where}: key controller.adaptation.{exc}') from exc
+    root = {'controller': c}
+    m = _num(root, k + 'mass', where, d.m_rb[0], positive=True)
+    inertia = _vec(root, k + 'inertia', where, d.m_rb[3:], n=3)
+    vecs = {name: _vec(root, k + name, where, getattr(d, name))
+            for name in ('lam', 'k_pd', 'k_rb', 'boundary', 'actuation_mask', 'tau_max')}
+    dt_max = _num(root, k + 'dt_max', where, d.dt_max, positive=True)
     try:
-        return ControllerConfig(
-            kind=c.get('kind', d.kind),
-            m_rb=np.concatenate(([m, m, m], inertia)),
-            lam=_vec(c, 'lam', where, d.lam), k_pd=_vec(c, 'k_pd', where, d.k_pd),
-            k_rb=_vec(c, 'k_rb', where, d.k_rb), boundary=_vec(c, 'boundary', where, d.boundary),
-            actuation_mask=_vec(c, 'actuation_mask', where, d.actuation_mask),
-            tau_max=_vec(c, 'tau_max', where, d.tau_max),
-            adaptation=adaptation, dt_max=_num(c, 'dt_max', where, d.dt_max, positive=True))
-    except ValueError as exc:
-        raise ScenarioError(f'{where}: key \'{k}{exc}\'') from exc
+        return ControllerConfig(kind=c.get('kind', d.kind),
+                                m_rb=np.concatenate(([m, m, m], inertia)),
+                                adaptation=adaptation, dt_max=dt_max, **vecs)
+    except ControllerError as exc:
+        raise ScenarioError(f'{where}: key {k}{exc}') from exc
 
 
 def scenario_from_dict(data: Mapping, where: str = '<dict>',
@@ -217,11 +216,11 @@ def scenario_from_dict(data: Mapping, where: str = '<dict>',
     name = _get(data, 'name', where)
     vehicle = _get(data, 'vehicle', where)
     if not isinstance(vehicle, str) or not vehicle:
-        raise ScenarioError(f'{where}: key \'vehicle\': must be a vehicle name or path')
+        raise ScenarioError(f"{where}: key 'vehicle': must be a vehicle name or path")
     duration = _num(data, 'duration', where, positive=True)
     dt = _num(data, 'dt', where, positive=True)
     if dt > duration:
-        raise ScenarioError(f'{where}: key \'dt\': must not exceed duration ({duration})')
+        raise ScenarioError(f"{where}: key 'dt': must not exceed duration ({duration})")
     substeps = int(_num(data, 'plant.substeps', where, 1, positive=True, integer=True))
     cur = _get(data, 'plant.current', where, {}) or {}
     current = {
@@ -232,7 +231,7 @@ def scenario_from_dict(data: Mapping, where: str = '<dict>',
         'seed': int(_num(cur, 'seed', f'{where}: plant.current', 0, integer=True)),
     }
     if current['sigma'] < 0.0:
-        raise ScenarioError(f'{where}: key \'plant.current.sigma\': must be >= 0')
+        raise ScenarioError(f"{where}: key 'plant.current.sigma': must be >= 0")
     traj = _get(data, 'trajectory', where)
     try:
         make_trajectory(traj, f'{where}: trajectory')

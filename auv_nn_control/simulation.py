@@ -82,6 +82,7 @@ def run(scenario: Scenario, kind: Optional[str] = None, dt: Optional[float] = No
     Parameters
     ----------
     scenario : Scenario
+        The scenario to run.
     kind : str, optional
         Override the controller law (``lpnn``, ``smc``, ``pd``).
     dt : float, optional
@@ -145,6 +146,8 @@ def metrics(result: RunResult, settle: float = 0.0) -> dict:
 
     Parameters
     ----------
+    result : RunResult
+        A finished run.
     settle : float
         Ignore the first ``settle`` seconds for the error statistics.
 

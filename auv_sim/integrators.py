@@ -12,9 +12,7 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""
-Fixed-step integrators with python-control's ``f(t, x, u, params)`` signature.
-"""
+"""Fixed-step integrators with python-control's ``f(t, x, u, params)`` signature."""
 
 from typing import Callable, Mapping
 

@@ -65,6 +65,7 @@ def skew(a: np.ndarray) -> np.ndarray:
     Parameters
     ----------
     a : ndarray, shape (3,)
+        The vector.
 
     Returns
     -------
@@ -130,7 +131,7 @@ def T_zyx(phi: float, theta: float) -> np.ndarray:
 
 def J(eta: np.ndarray) -> np.ndarray:
     """
-    Return the 6-DOF kinematic transform J(eta) = blockdiag(R, T).
+    Return the 6-DOF kinematic transform, blockdiag(R, T).
 
     Parameters
     ----------

@@ -23,11 +23,10 @@ accelerometer would report just before the next command.
 
 from typing import Optional, Sequence
 
-import numpy as np
-
 from auv_sim.disturbances import OceanCurrent, pulse_wrench, WrenchPulse
 from auv_sim.integrators import rk4_step
 from auv_sim.vehicle import dynamics, Vehicle
+import numpy as np
 
 __all__ = ['Plant', 'PlantError']
 

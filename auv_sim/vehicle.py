@@ -41,10 +41,9 @@ import math
 import os
 from typing import Any, Mapping
 
+from auv_sim.kinematics import R_zyx, T_zyx
 import numpy as np
 import yaml
-
-from auv_sim.kinematics import R_zyx, T_zyx
 
 __all__ = [
     'ConfigError', 'Vehicle', 'load_vehicle', 'vehicle_from_dict', 'vehicle_dir', 'list_vehicles',
@@ -290,6 +289,7 @@ def load_vehicle(name_or_path: str) -> Vehicle:
 
 
 class _Checker:
+
     def __init__(self, data: Mapping, where: str):
         self.data = data
         self.where = where
@@ -375,8 +375,9 @@ def vehicle_from_dict(data: Mapping, where: str = '<dict>') -> Vehicle:
     r_B = c.vector('r_B', 3)
     W = c.number('weight', sign='+')
     B = c.number('buoyancy', sign='+')
-    dissipative = {k: '<=0' for k in ('X_uu', 'Y_vv', 'Z_ww', 'K_pp', 'M_qq', 'N_rr')}
-    diag_added = {k: '<=0' for k in ('X_udot', 'Y_vdot', 'Z_wdot', 'K_pdot', 'M_qdot', 'N_rdot')}
+    dissipative = dict.fromkeys(('X_uu', 'Y_vv', 'Z_ww', 'K_pp', 'M_qq', 'N_rr'), '<=0')
+    diag_added = dict.fromkeys(
+        ('X_udot', 'Y_vdot', 'Z_wdot', 'K_pdot', 'M_qdot', 'N_rdot'), '<=0')
     M_A = -c.derivatives('added_mass', ADDED_MASS_KEYS, diag_added)
     if not np.allclose(M_A, M_A.T, atol=1e-12):
         c.fail('added_mass', 'M_A must be symmetric (Y_rdot = N_vdot, Z_qdot = M_wdot)')
