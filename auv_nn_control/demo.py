@@ -1,0 +1,233 @@
+# Copyright 2026 The auv_nn_control Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+``auv-nn demo``: the whole closed loop over ROS 2 in one process, lock-step.
+
+The plant, controller, trajectory and recorder nodes run in one process on one executor
+(rclpy.experimental.EventsExecutor by default) in their own rclpy Context, talking over DDS
+like separate processes would.  The run writes a bag directory and prints a summary: per-DOF
+RMS error, peak wrench, final weight norm, wall time and steps per second.
+"""
+
+import math
+import os
+import time
+from typing import Dict, List, Optional
+
+from auv_nn_control.scenario import load_scenario, Scenario
+import numpy as np
+
+__all__ = ['LockstepRun', 'node_parameters', 'run_lockstep', 'register_cli']
+
+
+def node_parameters(sc: Scenario, kind: Optional[str] = None, dt: Optional[float] = None,
+                    duration: Optional[float] = None) -> Dict[str, Dict]:
+    """
+    Return the parameter values of each node that reproduce a scenario.
+
+    Returns
+    -------
+    dict
+        ``{'plant': {...}, 'controller': {...}, 'trajectory': {...}}``.
+
+    """
+    from auv_nn_control.ros.controller_node import params_from_config
+    dt = sc.dt if dt is None else dt
+    duration = sc.duration if duration is None else duration
+    cfg = sc.controller if kind is None else sc.controller.with_changes(kind=kind)
+    c = sc.current
+    plant = {
+        'vehicle': sc.vehicle, 'eta0': sc.eta0.tolist(), 'nu0': sc.nu0.tolist(),
+        'rate': 1.0 / dt, 'substeps': sc.substeps, 'mode': 'lockstep', 'duration': duration,
+        'current': list(c['v_c']), 'current_sigma': float(c['sigma']),
+        'current_time_constant': float(c['time_constant']), 'current_seed': int(c['seed']),
+    }
+    controller = params_from_config(cfg)
+    controller.update({'mode': 'lockstep', 'vehicle_name': sc.vehicle})
+    trajectory = {'scenario': sc.path or sc.name, 'mode': 'lockstep'}
+    return {'plant': plant, 'controller': controller, 'trajectory': trajectory}
+
+
+def _overrides(values: Dict) -> List:
+    from rclpy.parameter import Parameter
+    return [Parameter(k, value=v) for k, v in values.items()]
+
+
+class LockstepRun:
+    """
+    The four nodes of the loop in one process, for the demo, benchmarks and tests.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        What to run.
+    kind, dt, duration : optional
+        Overrides of the scenario's law, period and duration.
+    bag : str, optional
+        Bag directory to record; None records nothing.
+    executor : str
+        ``events`` or ``single``.
+    extra : dict, optional
+        Extra parameter values per node name.
+
+    """
+
+    def __init__(self, scenario: Scenario, kind: Optional[str] = None,
+                 dt: Optional[float] = None, duration: Optional[float] = None,
+                 bag: Optional[str] = None, executor: str = 'events',
+                 extra: Optional[Dict[str, Dict]] = None):
+        import rclpy
+        from auv_nn_control.ros.controller_node import ControllerNode
+        from auv_nn_control.ros.trajectory_node import TrajectoryNode
+        from auv_sim.ros.common import make_executor
+        from auv_sim.ros.plant_node import PlantNode
+        self.scenario = scenario
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        params = node_parameters(scenario, kind, dt, duration)
+        n_rec = 1 if bag is not None else 0
+        params['plant']['wait_for_subscribers'] = 1 + n_rec
+        params['plant']['wait_for_clock_subscribers'] = 1 + n_rec
+        for name, vals in (extra or {}).items():
+            params.setdefault(name, {}).update(vals)
+        self.nodes = []
+        try:
+            self.recorder = None
+            if bag is not None:
+                from auv_nn_control.ros.recorder_node import RecorderNode
+                rec = {'bag_path': bag, 'use_sim_time': False}
+                rec.update(params.get('recorder', {}))
+                self.recorder = RecorderNode(context=self.context,
+                                             parameter_overrides=_overrides(rec))
+                self.nodes.append(self.recorder)
+            self.controller = ControllerNode(
+                context=self.context, parameter_overrides=_overrides(params['controller']))
+            self.trajectory = TrajectoryNode(
+                context=self.context, parameter_overrides=_overrides(params['trajectory']))
+            self.plant = PlantNode(context=self.context,
+                                   parameter_overrides=_overrides(params['plant']))
+            self.nodes += [self.controller, self.trajectory, self.plant]
+            self.executor = make_executor(self.context, executor)
+            for n in self.nodes:
+                self.executor.add_node(n)
+        except BaseException:
+            self.close()
+            raise
+        self.wall_time = float('nan')
+
+    def add_node(self, node) -> None:
+        """Add a node of this run's context (a probe in a test) to the executor."""
+        self.nodes.insert(0, node)
+        self.executor.add_node(node)
+
+    def spin(self, timeout: float = 3600.0, progress=None) -> bool:
+        """Spin until the plant finishes or ``timeout`` wall seconds pass; True if finished."""
+        t0 = time.perf_counter()
+        deadline = t0 + timeout
+        n = max(1, self.plant.n_steps)
+        while not self.plant.done and time.perf_counter() < deadline:
+            self.executor.spin_once(timeout_sec=0.1)
+            if progress is not None:
+                progress(self.plant.k / n)
+        self.wall_time = time.perf_counter() - t0
+        return self.plant.done
+
+    def close(self) -> None:
+        """Close the bag, destroy the nodes and shut the context down (in that order)."""
+        import rclpy
+        rec = getattr(self, 'recorder', None)
+        if rec is not None:
+            rec.close_bag()
+        ex = getattr(self, 'executor', None)
+        if ex is not None:
+            ex.shutdown()
+        for n in getattr(self, 'nodes', []):
+            n.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+
+
+def run_lockstep(scenario: Scenario, **kwargs) -> LockstepRun:
+    """Run a scenario over ROS lock-step to the end and return the closed run object."""
+    progress = kwargs.pop('progress', None)
+    timeout = kwargs.pop('timeout', 3600.0)
+    run = LockstepRun(scenario, **kwargs)
+    try:
+        if not run.spin(timeout=timeout, progress=progress):
+            raise RuntimeError(f'lock-step run did not finish within {timeout:g} s '
+                               f'(step {run.plant.k} of {run.plant.n_steps})')
+    finally:
+        run.close()
+    return run
+
+
+def summarise_bag(bag: str) -> dict:
+    """Compute the demo summary from a recorded bag: RMS error, peak wrench, weight norm."""
+    from auv_nn_control.recording import read_bag
+    msgs = read_bag(bag, ['controller/error', 'wrench', 'controller/weights'])
+    e = np.array([[m.twist.linear.x, m.twist.linear.y, m.twist.linear.z, m.twist.angular.x,
+                   m.twist.angular.y, m.twist.angular.z] for _, m in msgs['controller/error']])
+    tau = np.array([[m.wrench.force.x, m.wrench.force.y, m.wrench.force.z, m.wrench.torque.x,
+                     m.wrench.torque.y, m.wrench.torque.z] for _, m in msgs['wrench']])
+    w = np.array([list(m.data) for _, m in msgs['controller/weights']])
+    return {
+        'steps': len(e), 'rms': np.sqrt(np.mean(e * e, axis=0)).tolist(),
+        'tau_peak': np.max(np.abs(tau), axis=0).tolist(),
+        'weight_norms_final': w[-1, 1:7].tolist() if len(w) else [0.0] * 6,
+    }
+
+
+def cmd_demo(args) -> int:
+    """Run the demo and print its summary."""
+    from auv_nn_control.cli import _progress
+    sc = load_scenario(args.scenario)
+    bag = args.bag or os.path.join(args.out, f'{sc.name}_{args.controller or sc.controller.kind}')
+    if os.path.exists(bag):
+        import shutil
+        shutil.rmtree(bag)
+    os.makedirs(os.path.dirname(os.path.abspath(bag)), exist_ok=True)
+    duration = args.duration if args.duration else sc.duration
+    run = run_lockstep(sc, kind=args.controller, dt=args.dt, duration=duration, bag=bag,
+                       executor=args.executor,
+                       progress=None if args.quiet else _progress('demo (ROS lock-step)'))
+    steps = run.plant.k
+    s = summarise_bag(bag)
+    W = getattr(run.controller.controller, 'W', None)
+    w_norm = float(np.linalg.norm(W)) if W is not None else 0.0
+    names = ('x', 'y', 'z', 'roll', 'pitch', 'yaw')
+    print(f'demo: scenario {sc.name}, law {run.controller.controller.kind}, vehicle '
+          f'{sc.vehicle}, dt {run.plant.dt * 1e3:g} ms, {duration:g} s simulated')
+    print('  RMS error : ' + ', '.join(f'{n} {v:.4g}' for n, v in zip(names, s['rms'])))
+    print('  peak |tau|: ' + ', '.join(f'{n} {v:.4g}' for n, v in zip(
+        ('X', 'Y', 'Z', 'K', 'M', 'N'), s['tau_peak'])))
+    print(f'  ||W_hat||_F final: {w_norm:.4g}')
+    print(f'  wall time {run.wall_time:.2f} s, {steps / run.wall_time:.0f} steps/s '
+          f'({steps} steps, {run.controller.counts["steps"]} controller steps)')
+    print(f'  bag: {bag}')
+    return 0 if math.isfinite(w_norm) else 1
+
+
+def register_cli(sub) -> None:
+    """Add the ``demo`` sub-command to ``auv-nn``."""
+    d = sub.add_parser('demo', help='run the ROS 2 closed loop in one process (lock-step)')
+    d.add_argument('--scenario', default='paper', help='shipped name or path')
+    d.add_argument('--controller', choices=('lpnn', 'smc', 'pd'), help='override the law')
+    d.add_argument('--dt', type=float, help='override the control period, s')
+    d.add_argument('--duration', type=float, default=20.0,
+                   help='simulated seconds (default 20; 0 = the scenario duration)')
+    d.add_argument('--bag', help='bag directory (default: OUT/<scenario>_<law>)')
+    d.add_argument('--out', default='out/demo', help='output directory')
+    d.add_argument('--executor', choices=('events', 'single'), default='events')
+    d.add_argument('--quiet', action='store_true', help='no progress bar')
+    d.set_defaults(func=cmd_demo)

@@ -1,0 +1,448 @@
+# Copyright 2026 The auv_nn_control Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The controller node: runs ``lpnn``, ``smc`` or ``pd`` on odom + accel + trajectory.
+
+Subscribes ``odom``, ``accel`` and ``trajectory``; publishes ``wrench`` stamped with the odom
+it answers, telemetry under ``controller/`` and its health on ``/diagnostics``.
+
+Telemetry (one message each per step, or every ``telemetry_decimation`` steps):
+
+- ``controller/u_ff``, ``controller/u_pd``, ``controller/u_nn`` (geometry_msgs/WrenchStamped,
+  frame = world frame): the feed-forward, PD and NN (lpnn) or switching (smc) terms as
+  generalised forces in eta coordinates; the body wrench is ``J^T (u_ff + u_pd + u_nn)``;
+- ``controller/tau_cmd`` (WrenchStamped, body frame): the wrench before the limits;
+- ``controller/error`` (geometry_msgs/TwistStamped): linear = position error e_1..3 (m),
+  angular = Euler-angle error e_4..6 (rad);
+- ``controller/s`` (TwistStamped): the combined error s (m/s, rad/s);
+- ``controller/weights`` (std_msgs/Float64MultiArray): ``[t, ||W[:, x]||, ..., ||W[:, yaw]||,
+  saturated, adapted]``.
+
+Services (std_srvs): ``~/reset_weights`` (Trigger), ``~/save_weights`` and ``~/load_weights``
+(Trigger, file = parameter ``weights_file``), ``~/freeze_adaptation`` (SetBool).
+
+Safety: a watchdog publishes a zero wrench and freezes adaptation when no fresh odom arrives
+within ``watchdog_timeout`` (ERROR on /diagnostics), and recovers when data returns; NaN/Inf,
+wrong-frame and out-of-order inputs are rejected and counted; a step with dt <= 0 or
+dt > ``dt_max`` computes the wrench but skips adaptation.  No NaN reaches a wrench.
+"""
+
+import math
+from typing import Any, Dict, Optional
+
+from auv_nn_control.adaptation import AdaptationConfig
+from auv_nn_control.controllers import (
+    ControllerConfig, LPNNController, make_controller)
+from auv_nn_control.weights import load_weights, save_weights
+from auv_sim.ros.common import Diagnostics, ERROR, LOOP_QOS, OK, run_node, WARN
+from auv_sim.ros.conversions import (
+    accel_to_array, fill_wrench, MessageError, ns_to_sec, ns_to_stamp, odom_to_arrays,
+    stamp_to_ns, trajectory_to_arrays)
+from auv_sim.ros.parameters import declare_all, ParamSpec
+from geometry_msgs.msg import AccelStamped, TwistStamped, WrenchStamped
+from nav_msgs.msg import Odometry
+import numpy as np
+from rclpy.node import Node
+from std_msgs.msg import Float64MultiArray
+from std_srvs.srv import SetBool, Trigger
+from trajectory_msgs.msg import MultiDOFJointTrajectory
+
+__all__ = ['ControllerNode', 'CONTROLLER_PARAMS', 'config_from_params', 'params_from_config',
+           'main', 'TELEMETRY_TOPICS']
+
+_D = ControllerConfig()
+_A = AdaptationConfig()
+CONTROLLER_PARAMS = [
+    ParamSpec('controller', _D.kind, 'control law', 'string', choices=('lpnn', 'smc', 'pd')),
+    ParamSpec('mass', float(_D.m_rb[0]), 'vehicle mass m of M_RB', low=0.0, low_open=True,
+              high=1e6, unit='kg'),
+    ParamSpec('inertia', _D.m_rb[3:].tolist(), 'I_xx, I_yy, I_zz of M_RB', 'double_array', 3,
+              low=0.0, low_open=True, high=1e6, unit='kg m^2'),
+    ParamSpec('lam', _D.lam.tolist(), 'Lambda, the sliding-surface slope per DOF',
+              'double_array', 6, low=0.0, low_open=True, high=1e4, unit='1/s'),
+    ParamSpec('k_pd', _D.k_pd.tolist(), 'K_PD per DOF', 'double_array', 6, low=0.0, high=1e7,
+              unit='N s/m, N m s/rad'),
+    ParamSpec('k_rb', _D.k_rb.tolist(), 'sliding-mode switching gain K_rb per DOF (smc)',
+              'double_array', 6, low=0.0, high=1e7, unit='N, N m'),
+    ParamSpec('boundary', _D.boundary.tolist(), 'boundary-layer thickness Phi per DOF '
+              '(smc; 0 = sign)', 'double_array', 6, low=0.0, high=1e3),
+    ParamSpec('actuation_mask', _D.actuation_mask.tolist(), '1 for each DOF the vehicle can '
+              'push', 'double_array', 6, choices=(0.0, 1.0)),
+    ParamSpec('tau_max', _D.tau_max.tolist(), 'wrench limits per DOF', 'double_array', 6,
+              low=0.0, high=1e7, unit='N, N m'),
+    ParamSpec('dt_max', _D.dt_max, 'steps with a longer dt skip adaptation', low=0.0,
+              low_open=True, high=60.0, unit='s'),
+    ParamSpec('adaptation.law', _A.law, 'sigma (paper) or e_mod', 'string',
+              choices=('sigma', 'e_mod')),
+    ParamSpec('adaptation.alpha', _A.alpha, 'leakage gain alpha', low=0.0, high=1e4,
+              unit='1/s'),
+    ParamSpec('adaptation.gamma', 1.0, 'adaptation gain: Gamma = gamma I', low=0.0, high=1e6),
+    ParamSpec('adaptation.w_max', 0.0, 'projection bound on ||W_hat||_F; 0 = off', low=0.0,
+              high=1e9),
+    ParamSpec('adaptation.dead_zone', 0.0, 'no adaptation while ||s|| is below this',
+              low=0.0, high=1e6),
+    ParamSpec('adaptation.freeze_on_saturation', False, 'no adaptation while saturated',
+              'bool'),
+    ParamSpec('adaptation.method', _A.method, 'exact (zero-order hold) or euler', 'string',
+              choices=('exact', 'euler')),
+    ParamSpec('mode', 'lockstep', 'lockstep: compute once odom, accel and trajectory of one '
+              'stamp are in; realtime: compute on each odom/accel pair with the latest '
+              'trajectory', 'string', choices=('lockstep', 'realtime'), read_only=True),
+    ParamSpec('watchdog_timeout', 0.5, 'zero wrench when no odom arrives for this long '
+              '(wall clock)', low=0.0, low_open=True, high=3600.0, unit='s'),
+    ParamSpec('telemetry', True, 'publish telemetry under controller/', 'bool'),
+    ParamSpec('telemetry_decimation', 1, 'publish telemetry every n-th step', 'int', low=1,
+              high=100000),
+    ParamSpec('vehicle_name', 'remus100_prestero', 'vehicle the weights belong to (weight '
+              'files are refused for another)', 'string'),
+    ParamSpec('weights_file', '', 'file for the save/load services (.npz)', 'string'),
+    ParamSpec('load_weights_on_start', False, 'warm start from weights_file', 'bool',
+              read_only=True),
+    ParamSpec('world_frame', 'map_ned', 'world frame id (NED)', 'string', read_only=True),
+    ParamSpec('body_frame', 'base_link_frd', 'body frame id (FRD)', 'string', read_only=True),
+]
+
+TELEMETRY_TOPICS = {
+    'controller/u_ff': 'geometry_msgs/msg/WrenchStamped',
+    'controller/u_pd': 'geometry_msgs/msg/WrenchStamped',
+    'controller/u_nn': 'geometry_msgs/msg/WrenchStamped',
+    'controller/tau_cmd': 'geometry_msgs/msg/WrenchStamped',
+    'controller/error': 'geometry_msgs/msg/TwistStamped',
+    'controller/s': 'geometry_msgs/msg/TwistStamped',
+    'controller/weights': 'std_msgs/msg/Float64MultiArray',
+}
+
+
+def config_from_params(v: Dict[str, Any]) -> ControllerConfig:
+    """Build the core ControllerConfig from parameter values (raises ValueError if invalid)."""
+    w_max = v['adaptation.w_max']
+    adaptation = AdaptationConfig(
+        law=v['adaptation.law'], alpha=v['adaptation.alpha'], gamma=v['adaptation.gamma'],
+        w_max=w_max if w_max > 0.0 else math.inf, dead_zone=v['adaptation.dead_zone'],
+        freeze_on_saturation=v['adaptation.freeze_on_saturation'],
+        method=v['adaptation.method'])
+    m = v['mass']
+    return ControllerConfig(
+        kind=v['controller'], m_rb=np.array([m, m, m] + list(v['inertia'])),
+        lam=np.array(v['lam']), k_pd=np.array(v['k_pd']), k_rb=np.array(v['k_rb']),
+        boundary=np.array(v['boundary']), actuation_mask=np.array(v['actuation_mask']),
+        tau_max=np.array(v['tau_max']), adaptation=adaptation, dt_max=v['dt_max'])
+
+
+def params_from_config(c: ControllerConfig) -> Dict[str, Any]:
+    """Return the parameter values that reproduce a ControllerConfig."""
+    a = c.adaptation
+    gamma = np.asarray(a.gamma, dtype=float)
+    if gamma.ndim:
+        raise ValueError('adaptation.gamma: the node takes a scalar gain (Gamma = gamma I)')
+    return {
+        'controller': c.kind, 'mass': float(c.m_rb[0]), 'inertia': c.m_rb[3:].tolist(),
+        'lam': c.lam.tolist(), 'k_pd': c.k_pd.tolist(), 'k_rb': c.k_rb.tolist(),
+        'boundary': c.boundary.tolist(), 'actuation_mask': c.actuation_mask.tolist(),
+        'tau_max': c.tau_max.tolist(), 'dt_max': float(c.dt_max),
+        'adaptation.law': a.law, 'adaptation.alpha': float(a.alpha),
+        'adaptation.gamma': float(gamma),
+        'adaptation.w_max': 0.0 if math.isinf(a.w_max) else float(a.w_max),
+        'adaptation.dead_zone': float(a.dead_zone),
+        'adaptation.freeze_on_saturation': bool(a.freeze_on_saturation),
+        'adaptation.method': a.method,
+    }
+
+
+def _fill_vec6(msg, a: np.ndarray, t_ns: int, frame: str, force: bool):
+    ns_to_stamp(t_ns, msg.header.stamp)
+    msg.header.frame_id = frame
+    if force:
+        x, y = msg.wrench.force, msg.wrench.torque
+    else:
+        x, y = msg.twist.linear, msg.twist.angular
+    x.x, x.y, x.z, y.x, y.y, y.z = (float(c) for c in a)
+    return msg
+
+
+class ControllerNode(Node):
+    """
+    The adaptive controller as a ROS 2 node.
+
+    Parameters
+    ----------
+    node_name : str
+        Node name (default ``controller``).
+    **kwargs
+        Passed to rclpy.node.Node (``context``, ``parameter_overrides``...).
+
+    """
+
+    def __init__(self, node_name: str = 'controller', **kwargs):
+        super().__init__(node_name, **kwargs)
+        self._pending: Optional[ControllerConfig] = None
+        self.p = declare_all(self, CONTROLLER_PARAMS, cross_check=config_from_params,
+                             on_change=self._on_params)
+        self.controller = make_controller(config_from_params(self.p))
+        self.lockstep = self.p['mode'] == 'lockstep'
+        self.frame = self.p['world_frame']
+        self.body_frame = self.p['body_frame']
+        self.counts = {k: 0 for k in (
+            'steps', 'rejected_nonfinite', 'rejected_frame', 'rejected_out_of_order',
+            'skipped_adaptation', 'watchdog_trips', 'saturated_steps')}
+        self._odom = self._accel = self._traj = None   # (t_ns, arrays...)
+        self._last_t_ns: Optional[int] = None
+        self._last_odom_wall = None
+        self.stale = False
+        self.started = False
+        self.last_output = None
+        self.last_reject = ''
+        self._wrench = WrenchStamped()
+        self.pub_wrench = self.create_publisher(WrenchStamped, 'wrench', LOOP_QOS)
+        self._tele = {}
+        if self.p['telemetry']:
+            for name in ('u_ff', 'u_pd', 'u_nn', 'tau_cmd'):
+                self._tele[name] = (self.create_publisher(
+                    WrenchStamped, f'controller/{name}', LOOP_QOS), WrenchStamped())
+            for name in ('error', 's'):
+                self._tele[name] = (self.create_publisher(
+                    TwistStamped, f'controller/{name}', LOOP_QOS), TwistStamped())
+            self._tele['weights'] = (self.create_publisher(
+                Float64MultiArray, 'controller/weights', LOOP_QOS), Float64MultiArray())
+        self.create_subscription(Odometry, 'odom', self._on_odom, LOOP_QOS)
+        self.create_subscription(AccelStamped, 'accel', self._on_accel, LOOP_QOS)
+        self.create_subscription(MultiDOFJointTrajectory, 'trajectory', self._on_traj, LOOP_QOS)
+        self.create_service(Trigger, '~/reset_weights', self._srv_reset)
+        self.create_service(Trigger, '~/save_weights', self._srv_save)
+        self.create_service(Trigger, '~/load_weights', self._srv_load)
+        self.create_service(SetBool, '~/freeze_adaptation', self._srv_freeze)
+        self.frozen = False
+        if self.p['load_weights_on_start']:
+            self._load(raise_on_error=True)
+        self._watchdog = self.create_timer(self.p['watchdog_timeout'] / 4.0, self._check_watchdog)
+        self.diagnostics = Diagnostics(self, f'auv_nn_control/{node_name}', self._report)
+
+    # -- parameters ---------------------------------------------------------------------
+
+    def _on_params(self, values: Dict[str, Any]) -> None:
+        self.p = values
+        self._pending = config_from_params(values)
+
+    def _apply_pending(self) -> None:
+        cfg, self._pending = self._pending, None
+        if cfg.kind == self.controller.kind:
+            self.controller.configure(cfg)
+        else:
+            self.get_logger().info(f'switching law {self.controller.kind} -> {cfg.kind}')
+            self.controller = make_controller(cfg)
+            if isinstance(self.controller, LPNNController):
+                self.controller.frozen = self.frozen
+
+    # -- inputs -------------------------------------------------------------------------
+
+    def _reject(self, key: str, why: str) -> None:
+        self.counts[key] += 1
+        self.last_reject = why
+
+    def _on_odom(self, msg: Odometry) -> None:
+        if msg.header.frame_id != self.frame or msg.child_frame_id != self.body_frame:
+            self._reject('rejected_frame', f'odom frames {msg.header.frame_id!r}/'
+                         f'{msg.child_frame_id!r}, expected {self.frame!r}/{self.body_frame!r}')
+            return
+        try:
+            _, eta, nu = odom_to_arrays(msg)
+        except (MessageError, ValueError) as exc:
+            self._reject('rejected_nonfinite', f'odom: {exc}')
+            return
+        t_ns = stamp_to_ns(msg.header.stamp)
+        if self._last_t_ns is not None and t_ns <= self._last_t_ns:
+            self._reject('rejected_out_of_order', f'odom stamp {t_ns} ns <= last step '
+                         f'{self._last_t_ns} ns')
+            return
+        self._odom = (t_ns, eta, nu)
+        self._last_odom_wall = self.get_clock().now()
+        self._try_compute()
+
+    def _on_accel(self, msg: AccelStamped) -> None:
+        if msg.header.frame_id != self.body_frame:
+            self._reject('rejected_frame', f'accel frame {msg.header.frame_id!r}, expected '
+                         f'{self.body_frame!r}')
+            return
+        try:
+            _, nu_dot = accel_to_array(msg)
+        except MessageError as exc:
+            self._reject('rejected_nonfinite', f'accel: {exc}')
+            return
+        self._accel = (stamp_to_ns(msg.header.stamp), nu_dot)
+        self._try_compute()
+
+    def _on_traj(self, msg: MultiDOFJointTrajectory) -> None:
+        if msg.header.frame_id != self.frame:
+            self._reject('rejected_frame', f'trajectory frame {msg.header.frame_id!r}, '
+                         f'expected {self.frame!r}')
+            return
+        try:
+            _, eta_d, nu_d, nu_dot_d = trajectory_to_arrays(msg)
+        except (MessageError, ValueError) as exc:
+            self._reject('rejected_nonfinite', f'trajectory: {exc}')
+            return
+        self._traj = (stamp_to_ns(msg.header.stamp), eta_d, nu_d, nu_dot_d)
+        self._try_compute()
+
+    # -- the step -----------------------------------------------------------------------
+
+    def _try_compute(self) -> None:
+        o, a, d = self._odom, self._accel, self._traj
+        if o is None or a is None or d is None or a[0] != o[0]:
+            return
+        if self.lockstep and d[0] != o[0]:
+            return
+        t_ns = o[0]
+        if self._last_t_ns is not None and t_ns <= self._last_t_ns:
+            return
+        self._step(t_ns, o[1], o[2], a[1], d[1], d[2], d[3])
+
+    def _step(self, t_ns, eta, nu, nu_dot, eta_d, nu_d, nu_dot_d) -> None:
+        if self._pending is not None:
+            self._apply_pending()
+        dt = None if self._last_t_ns is None else (t_ns - self._last_t_ns) * 1e-9
+        if self.stale:
+            self.stale = False
+            self.get_logger().info('odom is back; control resumed')
+            dt = None
+        out = self.controller.update(dt, eta, nu, nu_dot, eta_d, nu_d, nu_dot_d)
+        self._last_t_ns = t_ns
+        self.started = True
+        tau = out.tau
+        if not np.all(np.isfinite(tau)):
+            tau = np.zeros(6)
+            self._reject('rejected_nonfinite', 'controller produced a non-finite wrench')
+        if dt is not None and not out.adapted:
+            self.counts['skipped_adaptation'] += 1
+        self.counts['steps'] += 1
+        self.counts['saturated_steps'] += int(out.saturated)
+        self.last_output = out
+        fill_wrench(self._wrench, ns_to_sec(t_ns), tau, self.body_frame)
+        self.pub_wrench.publish(self._wrench)
+        if self._tele and self.counts['steps'] % self.p['telemetry_decimation'] == 0:
+            self._publish_telemetry(t_ns, out)
+
+    def _publish_telemetry(self, t_ns: int, out) -> None:
+        tele = self._tele
+        for name, vec, frame in (('u_ff', out.u_ff, self.frame), ('u_pd', out.u_pd, self.frame),
+                                 ('u_nn', out.u_nn, self.frame),
+                                 ('tau_cmd', out.tau_cmd, self.body_frame)):
+            pub, msg = tele[name]
+            pub.publish(_fill_vec6(msg, vec, t_ns, frame, True))
+        for name, vec in (('error', out.e), ('s', out.s)):
+            pub, msg = tele[name]
+            pub.publish(_fill_vec6(msg, vec, t_ns, self.frame, False))
+        pub, msg = tele['weights']
+        msg.data = [ns_to_sec(t_ns)] + out.weight_norms.tolist() + [
+            float(out.saturated), float(out.adapted)]
+        pub.publish(msg)
+
+    # -- watchdog -----------------------------------------------------------------------
+
+    def _check_watchdog(self) -> None:
+        if self._last_odom_wall is None:
+            return
+        age = (self.get_clock().now() - self._last_odom_wall).nanoseconds * 1e-9
+        if age > self.p['watchdog_timeout'] and not self.stale:
+            self.stale = True
+            self.counts['watchdog_trips'] += 1
+            self.get_logger().error(
+                f'no odom for {age:.3f} s (> {self.p["watchdog_timeout"]:g} s): zero wrench, '
+                'adaptation frozen')
+            t_ns = self._last_t_ns if self._last_t_ns is not None else 0
+            fill_wrench(self._wrench, ns_to_sec(t_ns), np.zeros(6), self.body_frame)
+            self.pub_wrench.publish(self._wrench)
+            self.diagnostics.publish()
+
+    # -- services -----------------------------------------------------------------------
+
+    def _srv_reset(self, request, response):
+        self.controller.reset()
+        self._last_t_ns = None
+        response.success = True
+        response.message = f'{self.controller.kind}: state cleared'
+        return response
+
+    def _srv_save(self, request, response):
+        if not isinstance(self.controller, LPNNController):
+            response.success, response.message = False, f'{self.controller.kind} has no weights'
+            return response
+        path = self.p['weights_file']
+        if not path:
+            response.success, response.message = False, 'parameter weights_file is empty'
+            return response
+        try:
+            written = save_weights(path, self.controller.W, self.p['vehicle_name'])
+        except (OSError, ValueError) as exc:
+            response.success, response.message = False, str(exc)
+            return response
+        response.success, response.message = True, f'saved {written}'
+        return response
+
+    def _load(self, raise_on_error: bool = False) -> str:
+        if not isinstance(self.controller, LPNNController):
+            raise ValueError(f'{self.controller.kind} has no weights')
+        path = self.p['weights_file']
+        if not path:
+            raise ValueError('parameter weights_file is empty')
+        W = load_weights(path, self.p['vehicle_name'])
+        self.controller.set_weights(W)
+        return path
+
+    def _srv_load(self, request, response):
+        try:
+            path = self._load()
+        except ValueError as exc:
+            response.success, response.message = False, str(exc)
+            return response
+        response.success, response.message = True, f'loaded {path}'
+        return response
+
+    def _srv_freeze(self, request, response):
+        self.frozen = bool(request.data)
+        if isinstance(self.controller, LPNNController):
+            self.controller.frozen = self.frozen
+        response.success = True
+        response.message = 'adaptation frozen' if self.frozen else 'adaptation running'
+        return response
+
+    # -- health -------------------------------------------------------------------------
+
+    def _report(self):
+        values = {'law': self.controller.kind, 'mode': self.p['mode'], **self.counts,
+                  'frozen': self.frozen, 'last_reject': self.last_reject}
+        if self._last_odom_wall is not None:
+            values['odom_age_s'] = f'{(self.get_clock().now() - self._last_odom_wall).nanoseconds * 1e-9:.3f}'
+        if isinstance(self.controller, LPNNController):
+            values['weight_norm'] = f'{float(np.linalg.norm(self.controller.W)):.6g}'
+        if self.stale:
+            return ERROR, 'no fresh odom: zero wrench, adaptation frozen', values
+        if not self.started:
+            return WARN, 'waiting for odom, accel and trajectory', values
+        if self.counts['rejected_nonfinite'] or self.counts['rejected_frame']:
+            return WARN, f'rejected inputs: {self.last_reject}', values
+        return OK, 'running', values
+
+    def close(self) -> None:
+        """Nothing to flush."""
+
+
+def main(args: Optional[list] = None) -> int:
+    """Run the controller node (``ros2 run auv_nn_control controller_node``)."""
+    return run_node(ControllerNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

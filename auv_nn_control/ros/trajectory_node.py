@@ -1,0 +1,127 @@
+# Copyright 2026 The auv_nn_control Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The trajectory node: publishes the desired motion q_d on ``trajectory``.
+
+One point per message (trajectory_msgs/MultiDOFJointTrajectory): the desired pose, body twist
+nu_d and body acceleration nu_dot_d.  In lock-step mode it answers every ``/clock`` tick with
+the desired motion at that time; in real-time mode it publishes on a wall-clock timer.
+The trajectory comes from a scenario file, or from the ``trajectory`` parameter (a YAML
+mapping such as ``{type: hold, eta: [0, 0, 5, 0, 0, 0]}``).
+"""
+
+from typing import Optional
+
+from auv_nn_control.controllers import desired_to_body
+from auv_nn_control.scenario import load_scenario
+from auv_nn_control.trajectories import make_trajectory
+from auv_sim.ros.common import Diagnostics, LOOP_QOS, OK, run_node, WARN
+from auv_sim.ros.conversions import fill_trajectory, ns_to_sec, stamp_to_ns
+from auv_sim.ros.parameters import declare_all, ParamSpec
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from trajectory_msgs.msg import MultiDOFJointTrajectory
+import yaml
+
+__all__ = ['TrajectoryNode', 'TRAJECTORY_PARAMS', 'main']
+
+TRAJECTORY_PARAMS = [
+    ParamSpec('scenario', 'paper', 'scenario whose trajectory is published (name or path)',
+              'string', read_only=True),
+    ParamSpec('trajectory', '', 'YAML mapping that overrides the scenario trajectory',
+              'string', read_only=True),
+    ParamSpec('mode', 'lockstep', 'lockstep (answer /clock) or realtime (timer)', 'string',
+              choices=('lockstep', 'realtime'), read_only=True),
+    ParamSpec('rate', 100.0, 'real-time publish rate', low=0.0, low_open=True, high=10000.0,
+              read_only=True, unit='Hz'),
+    ParamSpec('world_frame', 'map_ned', 'world frame id (NED)', 'string', read_only=True),
+    ParamSpec('body_frame', 'base_link_frd', 'body frame id (FRD)', 'string', read_only=True),
+]
+
+
+class TrajectoryNode(Node):
+    """
+    Publisher of the desired motion.
+
+    Parameters
+    ----------
+    node_name : str
+        Node name (default ``trajectory``).
+    **kwargs
+        Passed to rclpy.node.Node.
+
+    """
+
+    def __init__(self, node_name: str = 'trajectory', **kwargs):
+        super().__init__(node_name, **kwargs)
+        p = declare_all(self, TRAJECTORY_PARAMS)
+        self.p = p
+        if p['trajectory']:
+            try:
+                spec = yaml.safe_load(p['trajectory'])
+            except yaml.YAMLError as exc:
+                raise ValueError(f'parameter trajectory: not valid YAML ({exc})') from exc
+            self.traj = make_trajectory(spec, 'parameter trajectory')
+        else:
+            self.traj = load_scenario(p['scenario']).trajectory()
+        self._msg = MultiDOFJointTrajectory()
+        self.pub = self.create_publisher(MultiDOFJointTrajectory, 'trajectory', LOOP_QOS)
+        self.published = 0
+        self._last_ns = None
+        if p['mode'] == 'lockstep':
+            self.create_subscription(Clock, '/clock', self._on_clock, LOOP_QOS)
+        else:
+            self._t0 = self.get_clock().now()
+            self.create_timer(1.0 / p['rate'], self._on_timer)
+        self.diagnostics = Diagnostics(self, f'auv_nn_control/{node_name}', self._report)
+
+    def publish_at(self, t_ns: int) -> None:
+        """Publish the desired motion at ``t_ns`` nanoseconds."""
+        t = ns_to_sec(t_ns)
+        eta_d, q_dot_d, q_ddot_d = self.traj.sample(t)
+        nu_d, nu_dot_d = desired_to_body(eta_d, q_dot_d, q_ddot_d)
+        fill_trajectory(self._msg, t, eta_d, nu_d, nu_dot_d, self.p['world_frame'],
+                        self.p['body_frame'])
+        self.pub.publish(self._msg)
+        self.published += 1
+        self._last_ns = t_ns
+
+    def _on_clock(self, msg: Clock) -> None:
+        t_ns = stamp_to_ns(msg.clock)
+        if self._last_ns is not None and t_ns <= self._last_ns:
+            return
+        self.publish_at(t_ns)
+
+    def _on_timer(self) -> None:
+        self.publish_at(self.get_clock().now().nanoseconds - self._t0.nanoseconds)
+
+    def _report(self):
+        values = {'published': self.published, 'mode': self.p['mode'],
+                  'last_time': '' if self._last_ns is None else ns_to_sec(self._last_ns)}
+        if self.published == 0:
+            return WARN, 'nothing published yet', values
+        return OK, 'running', values
+
+    def close(self) -> None:
+        """Nothing to flush."""
+
+
+def main(args: Optional[list] = None) -> int:
+    """Run the trajectory node (``ros2 run auv_nn_control trajectory_node``)."""
+    return run_node(TrajectoryNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
