@@ -26,7 +26,7 @@ import os
 import time
 from typing import Dict, List, Optional
 
-from auv_nn_control.scenario import load_scenario, Scenario
+from auv_nn_control.scenario import load_scenario, Scenario, scenario_dir
 import numpy as np
 
 __all__ = ['LockstepRun', 'node_parameters', 'run_lockstep', 'register_cli']
@@ -56,8 +56,25 @@ def node_parameters(sc: Scenario, kind: Optional[str] = None, dt: Optional[float
     }
     controller = params_from_config(cfg)
     controller.update({'mode': 'lockstep', 'vehicle_name': sc.vehicle})
-    trajectory = {'scenario': sc.path or sc.name, 'mode': 'lockstep'}
+    shipped = sc.path and os.path.dirname(os.path.abspath(sc.path)) == scenario_dir()
+    trajectory = {'scenario': sc.name if shipped or not sc.path else sc.path,
+                  'mode': 'lockstep'}
     return {'plant': plant, 'controller': controller, 'trajectory': trajectory}
+
+
+def params_file_text(sc: Scenario, kind: Optional[str] = None, dt: Optional[float] = None,
+                     duration: Optional[float] = None) -> str:
+    """Return a ROS 2 params file (``node: ros__parameters: ...``) for a scenario."""
+    import yaml
+    params = node_parameters(sc, kind, dt, duration)
+    params['plant']['wait_for_subscribers'] = 1
+    params['plant']['wait_for_clock_subscribers'] = 1
+    params['recorder'] = {'bag_path': f'bags/{sc.name}'}
+    doc = {name: {'ros__parameters': vals} for name, vals in params.items()}
+    head = (f'# ROS 2 params file for scenario {sc.name!r} ({sc.path or sc.name}).\n'
+            '# Written by: auv-nn params --scenario ' + sc.name + '\n'
+            '# Use: ros2 run auv_nn_control <node> --ros-args --params-file <this file>\n')
+    return head + yaml.safe_dump(doc, sort_keys=False, default_flow_style=None, width=99)
 
 
 def _overrides(values: Dict) -> List:
@@ -218,8 +235,25 @@ def cmd_demo(args) -> int:
     return 0 if math.isfinite(w_norm) else 1
 
 
+def cmd_params(args) -> int:
+    """Print or write the ROS 2 params file of a scenario."""
+    text = params_file_text(load_scenario(args.scenario), args.controller)
+    if args.out:
+        with open(args.out, 'w', encoding='utf-8') as f:
+            f.write(text)
+        print(f'wrote {args.out}')
+    else:
+        print(text, end='')
+    return 0
+
+
 def register_cli(sub) -> None:
-    """Add the ``demo`` sub-command to ``auv-nn``."""
+    """Add the ``demo`` and ``params`` sub-commands to ``auv-nn``."""
+    pp = sub.add_parser('params', help='write the ROS 2 params file of a scenario')
+    pp.add_argument('--scenario', default='paper', help='shipped name or path')
+    pp.add_argument('--controller', choices=('lpnn', 'smc', 'pd'), help='override the law')
+    pp.add_argument('--out', help='file to write (default: stdout)')
+    pp.set_defaults(func=cmd_params)
     d = sub.add_parser('demo', help='run the ROS 2 closed loop in one process (lock-step)')
     d.add_argument('--scenario', default='paper', help='shipped name or path')
     d.add_argument('--controller', choices=('lpnn', 'smc', 'pd'), help='override the law')
