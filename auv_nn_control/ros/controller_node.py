@@ -48,8 +48,10 @@ from auv_nn_control.controllers import (
 from auv_nn_control.weights import load_weights, save_weights
 from auv_sim.ros.common import Diagnostics, ERROR, LOOP_QOS, OK, run_node, WARN
 from auv_sim.ros.conversions import (
-    accel_to_array, fill_wrench, MessageError, ns_to_sec, ns_to_stamp, odom_to_arrays,
-    stamp_to_ns, trajectory_to_arrays)
+    accel_to_array, MessageError, ns_to_sec, odom_to_arrays, stamp_to_ns, trajectory_to_arrays)
+from auv_sim.ros.loopcodecs import (
+    accel_codec, array_codec, decode_odom, decode_trajectory, decode_vec6, odom_codec,
+    trajectory_codec, twist_codec, wrench_codec)
 from auv_sim.ros.parameters import declare_all, ParamSpec
 from geometry_msgs.msg import AccelStamped, TwistStamped, WrenchStamped
 from nav_msgs.msg import Odometry
@@ -161,17 +163,6 @@ def params_from_config(c: ControllerConfig) -> Dict[str, Any]:
     }
 
 
-def _fill_vec6(msg, a: np.ndarray, t_ns: int, frame: str, force: bool):
-    ns_to_stamp(t_ns, msg.header.stamp)
-    msg.header.frame_id = frame
-    if force:
-        x, y = msg.wrench.force, msg.wrench.torque
-    else:
-        x, y = msg.twist.linear, msg.twist.angular
-    x.x, x.y, x.z, y.x, y.y, y.z = (float(c) for c in a)
-    return msg
-
-
 class ControllerNode(Node):
     """
     The adaptive controller as a ROS 2 node.
@@ -194,9 +185,9 @@ class ControllerNode(Node):
         self.lockstep = self.p['mode'] == 'lockstep'
         self.frame = self.p['world_frame']
         self.body_frame = self.p['body_frame']
-        self.counts = {k: 0 for k in (
+        self.counts = dict.fromkeys((
             'steps', 'rejected_nonfinite', 'rejected_frame', 'rejected_out_of_order',
-            'skipped_adaptation', 'watchdog_trips', 'saturated_steps')}
+            'skipped_adaptation', 'watchdog_trips', 'saturated_steps'), 0)
         self._odom = self._accel = self._traj = None   # (t_ns, arrays...)
         self._last_t_ns: Optional[int] = None
         self._last_odom_wall = None
@@ -204,21 +195,30 @@ class ControllerNode(Node):
         self.started = False
         self.last_output = None
         self.last_reject = ''
-        self._wrench = WrenchStamped()
+        # Messages travel as CDR bytes through templates (see auv_sim.ros.rawcodec); inputs of
+        # another layout fall back to rclpy's deserializer and the checked conversions.
+        self._c_odom = odom_codec(self.frame, self.body_frame)
+        self._c_accel = accel_codec(self.body_frame)
+        self._c_traj = trajectory_codec(self.frame, self.body_frame)
+        self._c_wrench_body = wrench_codec(self.body_frame)
+        self._c_wrench_world = wrench_codec(self.frame)
+        self._c_twist = twist_codec(self.frame)
+        self._c_weights = array_codec(9)
         self.pub_wrench = self.create_publisher(WrenchStamped, 'wrench', LOOP_QOS)
         self._tele = {}
         if self.p['telemetry']:
             for name in ('u_ff', 'u_pd', 'u_nn', 'tau_cmd'):
-                self._tele[name] = (self.create_publisher(
-                    WrenchStamped, f'controller/{name}', LOOP_QOS), WrenchStamped())
+                self._tele[name] = self.create_publisher(
+                    WrenchStamped, f'controller/{name}', LOOP_QOS)
             for name in ('error', 's'):
-                self._tele[name] = (self.create_publisher(
-                    TwistStamped, f'controller/{name}', LOOP_QOS), TwistStamped())
-            self._tele['weights'] = (self.create_publisher(
-                Float64MultiArray, 'controller/weights', LOOP_QOS), Float64MultiArray())
-        self.create_subscription(Odometry, 'odom', self._on_odom, LOOP_QOS)
-        self.create_subscription(AccelStamped, 'accel', self._on_accel, LOOP_QOS)
-        self.create_subscription(MultiDOFJointTrajectory, 'trajectory', self._on_traj, LOOP_QOS)
+                self._tele[name] = self.create_publisher(
+                    TwistStamped, f'controller/{name}', LOOP_QOS)
+            self._tele['weights'] = self.create_publisher(
+                Float64MultiArray, 'controller/weights', LOOP_QOS)
+        self.create_subscription(Odometry, 'odom', self._on_odom_raw, LOOP_QOS, raw=True)
+        self.create_subscription(AccelStamped, 'accel', self._on_accel_raw, LOOP_QOS, raw=True)
+        self.create_subscription(MultiDOFJointTrajectory, 'trajectory', self._on_traj_raw,
+                                 LOOP_QOS, raw=True)
         self.create_service(Trigger, '~/reset_weights', self._srv_reset)
         self.create_service(Trigger, '~/save_weights', self._srv_save)
         self.create_service(Trigger, '~/load_weights', self._srv_load)
@@ -251,6 +251,41 @@ class ControllerNode(Node):
         self.counts[key] += 1
         self.last_reject = why
 
+    def _on_odom_raw(self, data: bytes) -> None:
+        try:
+            r = decode_odom(self._c_odom, data)
+        except MessageError as exc:
+            self._reject('rejected_nonfinite', f'odom: {exc}')
+            return
+        if r is None:
+            self._on_odom(self._c_odom.deserialize(data))
+        else:
+            self._accept_odom(*r)
+
+    def _on_accel_raw(self, data: bytes) -> None:
+        try:
+            r = decode_vec6(self._c_accel, data, 'geometry_msgs/AccelStamped.accel')
+        except MessageError as exc:
+            self._reject('rejected_nonfinite', f'accel: {exc}')
+            return
+        if r is None:
+            self._on_accel(self._c_accel.deserialize(data))
+        else:
+            self._accel = r
+            self._try_compute()
+
+    def _on_traj_raw(self, data: bytes) -> None:
+        try:
+            r = decode_trajectory(self._c_traj, data)
+        except MessageError as exc:
+            self._reject('rejected_nonfinite', f'trajectory: {exc}')
+            return
+        if r is None:
+            self._on_traj(self._c_traj.deserialize(data))
+        else:
+            self._traj = r
+            self._try_compute()
+
     def _on_odom(self, msg: Odometry) -> None:
         if msg.header.frame_id != self.frame or msg.child_frame_id != self.body_frame:
             self._reject('rejected_frame', f'odom frames {msg.header.frame_id!r}/'
@@ -261,7 +296,9 @@ class ControllerNode(Node):
         except (MessageError, ValueError) as exc:
             self._reject('rejected_nonfinite', f'odom: {exc}')
             return
-        t_ns = stamp_to_ns(msg.header.stamp)
+        self._accept_odom(stamp_to_ns(msg.header.stamp), eta, nu)
+
+    def _accept_odom(self, t_ns: int, eta: np.ndarray, nu: np.ndarray) -> None:
         if self._last_t_ns is not None and t_ns <= self._last_t_ns:
             self._reject('rejected_out_of_order', f'odom stamp {t_ns} ns <= last step '
                          f'{self._last_t_ns} ns')
@@ -329,25 +366,22 @@ class ControllerNode(Node):
         self.counts['steps'] += 1
         self.counts['saturated_steps'] += int(out.saturated)
         self.last_output = out
-        fill_wrench(self._wrench, ns_to_sec(t_ns), tau, self.body_frame)
-        self.pub_wrench.publish(self._wrench)
+        self.pub_wrench.publish(self._c_wrench_body.encode(t_ns, tau))
         if self._tele and self.counts['steps'] % self.p['telemetry_decimation'] == 0:
             self._publish_telemetry(t_ns, out)
 
     def _publish_telemetry(self, t_ns: int, out) -> None:
         tele = self._tele
-        for name, vec, frame in (('u_ff', out.u_ff, self.frame), ('u_pd', out.u_pd, self.frame),
-                                 ('u_nn', out.u_nn, self.frame),
-                                 ('tau_cmd', out.tau_cmd, self.body_frame)):
-            pub, msg = tele[name]
-            pub.publish(_fill_vec6(msg, vec, t_ns, frame, True))
-        for name, vec in (('error', out.e), ('s', out.s)):
-            pub, msg = tele[name]
-            pub.publish(_fill_vec6(msg, vec, t_ns, self.frame, False))
-        pub, msg = tele['weights']
-        msg.data = [ns_to_sec(t_ns)] + out.weight_norms.tolist() + [
-            float(out.saturated), float(out.adapted)]
-        pub.publish(msg)
+        world, body, twist = self._c_wrench_world, self._c_wrench_body, self._c_twist
+        tele['u_ff'].publish(world.encode(t_ns, out.u_ff))
+        tele['u_pd'].publish(world.encode(t_ns, out.u_pd))
+        tele['u_nn'].publish(world.encode(t_ns, out.u_nn))
+        tele['tau_cmd'].publish(body.encode(t_ns, out.tau_cmd))
+        tele['error'].publish(twist.encode(t_ns, out.e))
+        tele['s'].publish(twist.encode(t_ns, out.s))
+        weights = [ns_to_sec(t_ns)] + out.weight_norms.tolist()
+        weights += [float(out.saturated), float(out.adapted)]
+        tele['weights'].publish(self._c_weights.encode(None, weights))
 
     # -- watchdog -----------------------------------------------------------------------
 
@@ -362,8 +396,7 @@ class ControllerNode(Node):
                 f'no odom for {age:.3f} s (> {self.p["watchdog_timeout"]:g} s): zero wrench, '
                 'adaptation frozen')
             t_ns = self._last_t_ns if self._last_t_ns is not None else 0
-            fill_wrench(self._wrench, ns_to_sec(t_ns), np.zeros(6), self.body_frame)
-            self.pub_wrench.publish(self._wrench)
+            self.pub_wrench.publish(self._c_wrench_body.encode(t_ns, np.zeros(6)))
             self.diagnostics.publish()
 
     # -- services -----------------------------------------------------------------------
@@ -424,7 +457,8 @@ class ControllerNode(Node):
         values = {'law': self.controller.kind, 'mode': self.p['mode'], **self.counts,
                   'frozen': self.frozen, 'last_reject': self.last_reject}
         if self._last_odom_wall is not None:
-            values['odom_age_s'] = f'{(self.get_clock().now() - self._last_odom_wall).nanoseconds * 1e-9:.3f}'
+            age = (self.get_clock().now() - self._last_odom_wall).nanoseconds * 1e-9
+            values['odom_age_s'] = f'{age:.3f}'
         if isinstance(self.controller, LPNNController):
             values['weight_norm'] = f'{float(np.linalg.norm(self.controller.W)):.6g}'
         if self.stale:

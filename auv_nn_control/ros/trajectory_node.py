@@ -28,7 +28,8 @@ from auv_nn_control.controllers import desired_to_body
 from auv_nn_control.scenario import load_scenario
 from auv_nn_control.trajectories import make_trajectory
 from auv_sim.ros.common import Diagnostics, LOOP_QOS, OK, run_node, WARN
-from auv_sim.ros.conversions import fill_trajectory, ns_to_sec, stamp_to_ns
+from auv_sim.ros.conversions import ns_to_sec, stamp_to_ns
+from auv_sim.ros.loopcodecs import clock_codec, encode_trajectory, trajectory_codec
 from auv_sim.ros.parameters import declare_all, ParamSpec
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
@@ -76,12 +77,13 @@ class TrajectoryNode(Node):
             self.traj = make_trajectory(spec, 'parameter trajectory')
         else:
             self.traj = load_scenario(p['scenario']).trajectory()
-        self._msg = MultiDOFJointTrajectory()
+        self._codec = trajectory_codec(p['world_frame'], p['body_frame'])
+        self._clock_codec = clock_codec()
         self.pub = self.create_publisher(MultiDOFJointTrajectory, 'trajectory', LOOP_QOS)
         self.published = 0
         self._last_ns = None
         if p['mode'] == 'lockstep':
-            self.create_subscription(Clock, '/clock', self._on_clock, LOOP_QOS)
+            self.create_subscription(Clock, '/clock', self._on_clock_raw, LOOP_QOS, raw=True)
         else:
             self._t0 = self.get_clock().now()
             self.create_timer(1.0 / p['rate'], self._on_timer)
@@ -89,17 +91,21 @@ class TrajectoryNode(Node):
 
     def publish_at(self, t_ns: int) -> None:
         """Publish the desired motion at ``t_ns`` nanoseconds."""
-        t = ns_to_sec(t_ns)
-        eta_d, q_dot_d, q_ddot_d = self.traj.sample(t)
+        eta_d, q_dot_d, q_ddot_d = self.traj.sample(ns_to_sec(t_ns))
         nu_d, nu_dot_d = desired_to_body(eta_d, q_dot_d, q_ddot_d)
-        fill_trajectory(self._msg, t, eta_d, nu_d, nu_dot_d, self.p['world_frame'],
-                        self.p['body_frame'])
-        self.pub.publish(self._msg)
+        self.pub.publish(encode_trajectory(self._codec, t_ns, eta_d, nu_d, nu_dot_d))
         self.published += 1
         self._last_ns = t_ns
 
+    def _on_clock_raw(self, data: bytes) -> None:
+        r = self._clock_codec.decode(data)
+        t_ns = r[0] if r is not None else stamp_to_ns(self._clock_codec.deserialize(data).clock)
+        self._on_clock_ns(t_ns)
+
     def _on_clock(self, msg: Clock) -> None:
-        t_ns = stamp_to_ns(msg.clock)
+        self._on_clock_ns(stamp_to_ns(msg.clock))
+
+    def _on_clock_ns(self, t_ns: int) -> None:
         if self._last_ns is not None and t_ns <= self._last_ns:
             return
         self.publish_at(t_ns)

@@ -30,9 +30,9 @@ from typing import Optional
 
 from auv_sim.disturbances import OceanCurrent
 from auv_sim.ros.common import Diagnostics, ERROR, LOOP_QOS, OK, run_node, WARN
-from auv_sim.ros.conversions import (
-    arrays_to_odom, fill_accel, MessageError, ns_to_sec, ns_to_stamp, stamp_to_ns,
-    wrench_to_array)
+from auv_sim.ros.conversions import MessageError, ns_to_sec, stamp_to_ns, wrench_to_array
+from auv_sim.ros.loopcodecs import (
+    accel_codec, clock_codec, decode_vec6, encode_odom, odom_codec, wrench_codec)
 from auv_sim.ros.parameters import declare_all, ParamSpec
 from auv_sim.simulator import Plant, PlantError
 from auv_sim.vehicle import load_vehicle
@@ -128,14 +128,17 @@ class PlantNode(Node):
         self.done_future = Future()
         self.counts = {'wrench_ok': 0, 'rejected_nonfinite': 0, 'rejected_frame': 0,
                        'rejected_stale': 0, 'timeouts': 0}
-        self._odom = Odometry()
-        self._accel = AccelStamped()
-        self._clock_msg = Clock()
+        # Messages go out as CDR bytes from templates (see auv_sim.ros.rawcodec).
+        self._odom_codec = odom_codec(self.frame, self.body_frame)
+        self._accel_codec = accel_codec(self.body_frame)
+        self._clock_codec = clock_codec()
+        self._wrench_codec = wrench_codec(self.body_frame)
         self.pub_odom = self.create_publisher(Odometry, 'odom', LOOP_QOS)
         self.pub_accel = self.create_publisher(AccelStamped, 'accel', LOOP_QOS)
         self.pub_clock = (self.create_publisher(Clock, '/clock', LOOP_QOS)
                           if p['publish_clock'] else None)
-        self.create_subscription(WrenchStamped, 'wrench', self._on_wrench, LOOP_QOS)
+        self.create_subscription(WrenchStamped, 'wrench', self._on_wrench_raw, LOOP_QOS,
+                                 raw=True)
         self._last_publish = self.get_clock().now()
         if self.lockstep:
             self._start_timer = self.create_timer(0.02, self._try_start)
@@ -157,7 +160,6 @@ class PlantNode(Node):
     # -- publishing ---------------------------------------------------------------------
 
     def _publish(self) -> None:
-        t = ns_to_sec(self.t_ns)
         eta, nu, nu_dot = self.plant.x[:6], self.plant.x[6:], self.plant.nu_dot
         if np.any(self.noise > 0.0):
             n = self.noise
@@ -166,12 +168,9 @@ class PlantNode(Node):
             nu = nu + n[2] * r[6:12]
             nu_dot = nu_dot + n[3] * r[12:]
         if self.pub_clock is not None:
-            ns_to_stamp(self.t_ns, self._clock_msg.clock)
-            self.pub_clock.publish(self._clock_msg)
-        arrays_to_odom(self._odom, t, eta, nu, self.frame, self.body_frame)
-        self.pub_odom.publish(self._odom)
-        fill_accel(self._accel, t, nu_dot, self.body_frame)
-        self.pub_accel.publish(self._accel)
+            self.pub_clock.publish(self._clock_codec.encode(self.t_ns, ()))
+        self.pub_odom.publish(encode_odom(self._odom_codec, self.t_ns, eta, nu))
+        self.pub_accel.publish(self._accel_codec.encode(self.t_ns, nu_dot))
         self._last_publish = self.get_clock().now()
 
     def _advance(self) -> None:
@@ -213,6 +212,17 @@ class PlantNode(Node):
                 f'{self.p["lockstep_timeout"]:g} s; advancing with the last wrench')
             self._advance()
 
+    def _on_wrench_raw(self, data: bytes) -> None:
+        try:
+            r = decode_vec6(self._wrench_codec, data, 'geometry_msgs/WrenchStamped.wrench')
+        except MessageError:
+            self.counts['rejected_nonfinite'] += 1
+            return
+        if r is None:
+            self._on_wrench(self._wrench_codec.deserialize(data))
+        else:
+            self._apply_wrench(r[0], r[1])
+
     def _on_wrench(self, msg: WrenchStamped) -> None:
         if msg.header.frame_id != self.body_frame:
             self.counts['rejected_frame'] += 1
@@ -222,7 +232,9 @@ class PlantNode(Node):
         except MessageError:
             self.counts['rejected_nonfinite'] += 1
             return
-        stamp = stamp_to_ns(msg.header.stamp)
+        self._apply_wrench(stamp_to_ns(msg.header.stamp), tau)
+
+    def _apply_wrench(self, stamp: int, tau: np.ndarray) -> None:
         if self.lockstep:
             if not self.started or self.done or stamp != self.t_ns:
                 self.counts['rejected_stale'] += 1
