@@ -186,12 +186,16 @@ def controller_config_from_dict(c: Mapping, where: str) -> ControllerConfig:
                             f'unknown; allowed: {sorted(_ADAPT_KEYS)}')
     da = AdaptationConfig()
     k = 'controller.'
+    ka = {'controller': {'adaptation': a}}
+    alpha = _num(ka, 'controller.adaptation.alpha', where, da.alpha)
+    w_max = _num(ka, 'controller.adaptation.w_max', where, da.w_max)
+    dead_zone = _num(ka, 'controller.adaptation.dead_zone', where, 0.0)
     try:
         gamma = a.get('gamma', da.gamma)
         adaptation = AdaptationConfig(
-            law=a.get('law', da.law), alpha=float(a.get('alpha', da.alpha)),
+            law=a.get('law', da.law), alpha=alpha,
             gamma=np.array(gamma, dtype=float) if isinstance(gamma, list) else float(gamma),
-            w_max=float(a.get('w_max', da.w_max)), dead_zone=float(a.get('dead_zone', 0.0)),
+            w_max=w_max, dead_zone=dead_zone,
             freeze_on_saturation=bool(a.get('freeze_on_saturation', False)),
             method=a.get('method', da.method))
     except (TypeError, ValueError) as exc:
@@ -217,6 +221,10 @@ def scenario_from_dict(data: Mapping, where: str = '<dict>',
     vehicle = _get(data, 'vehicle', where)
     if not isinstance(vehicle, str) or not vehicle:
         raise ScenarioError(f"{where}: key 'vehicle': must be a vehicle name or path")
+    shipped = os.path.join(config_dir(), 'vehicles', vehicle + '.yaml')
+    if not (os.path.isfile(vehicle) or os.path.isfile(shipped)):
+        raise ScenarioError(f"{where}: key 'vehicle': {vehicle!r} is neither a file nor a "
+                            'shipped vehicle')
     duration = _num(data, 'duration', where, positive=True)
     dt = _num(data, 'dt', where, positive=True)
     if dt > duration:
@@ -236,7 +244,8 @@ def scenario_from_dict(data: Mapping, where: str = '<dict>',
     try:
         make_trajectory(traj, f'{where}: trajectory')
     except ValueError as exc:
-        raise ScenarioError(str(exc)) from exc
+        msg = str(exc)
+        raise ScenarioError(msg if msg.startswith(where) else f'{where}: key {msg}') from exc
     controller = controller_config_from_dict(_get(data, 'controller', where), where)
     known = {'name', 'description', 'vehicle', 'duration', 'dt', 'plant', 'trajectory',
              'controller'}

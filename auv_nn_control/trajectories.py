@@ -73,6 +73,9 @@ class PaperTrajectory(Trajectory):
                  eta0: Sequence[float] = (0.0,) * 6):
         if not (omega > 0.0 and math.isfinite(omega)):
             raise TrajectoryError(f'trajectory.omega: must be finite and > 0, got {omega}')
+        for name, v in (('u0', u0), ('amplitude', amplitude)):
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise TrajectoryError(f'trajectory.{name}: must be a finite number, got {v!r}')
         self.omega, self.u0, self.amplitude = float(omega), float(u0), float(amplitude)
         self.eta0 = _vec('trajectory.eta0', eta0)
 
@@ -163,7 +166,9 @@ class HelixTrajectory(Trajectory):
 
     def sample(self, t: float):
         """Return the desired motion at t."""
-        R, w = self.R, self.w
+        # A negative omega turns the other way round; the signed radius keeps the heading
+        # along the velocity.
+        R, w = math.copysign(self.R, self.w), self.w
         s, c = math.sin(w * t), math.cos(w * t)
         eta = np.array([self.c[0] + R * s, self.c[1] + R * (1 - c), self.c[2] + self.vz * t,
                         0.0, 0.0, w * t])
@@ -191,3 +196,6 @@ def make_trajectory(spec: Mapping, where: str = 'trajectory') -> Trajectory:
         return TRAJECTORY_TYPES[kind](**args)
     except TypeError as exc:
         raise TrajectoryError(f'{where}: bad arguments for {kind!r}: {exc}') from exc
+    except TrajectoryError as exc:
+        msg = str(exc)
+        raise TrajectoryError(msg if msg.startswith(where) else f'{where}: {msg}') from exc

@@ -102,7 +102,7 @@ def load_weights(path: str, vehicle: str = '') -> np.ndarray:
     if meta.get('format') != FORMAT:
         raise WeightFileError(f'{path}: format {meta.get("format")!r}, expected {FORMAT!r}')
     if meta.get('basis_layout') != _layout() or meta.get('n_basis') != N_BASIS:
-        raise WeightFileError(f'{path}: basis layout differs from this controller\'s')
+        raise WeightFileError(f"{path}: basis layout differs from this controller's")
     if W.shape != (N_BASIS, 6):
         raise WeightFileError(f'{path}: W has shape {W.shape}, expected ({N_BASIS}, 6)')
     if not np.all(np.isfinite(W)):

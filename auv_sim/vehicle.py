@@ -141,6 +141,8 @@ class Vehicle:
         kwargs = {f: getattr(self, f) for f in self.__dataclass_fields__
                   if self.__dataclass_fields__[f].init}
         kwargs.update(changes)
+        if 'M_RB' not in changes and {'mass', 'inertia', 'r_G'} & set(changes):
+            kwargs['M_RB'] = mass_matrix_rb(kwargs['mass'], kwargs['inertia'], kwargs['r_G'])
         return Vehicle(**kwargs)
 
 
@@ -348,9 +350,23 @@ class _Checker:
         return out
 
 
+_TOP_KEYS = frozenset((
+    'name', 'source', 'notes', 'mass', 'weight', 'buoyancy', 'r_G', 'r_B', 'inertia',
+    'added_mass', 'damping_linear', 'damping_quadratic', 'lift_body', 'lift_fin', 'actuation'))
+
+
 def vehicle_from_dict(data: Mapping, where: str = '<dict>') -> Vehicle:
     """Build a validated Vehicle from a mapping laid out like the shipped YAML files."""
     c = _Checker(data, where)
+    for key in data:
+        if key not in _TOP_KEYS:
+            c.fail(key, f'unknown key; allowed: {", ".join(sorted(_TOP_KEYS))}')
+    actuation = c.get('actuation')
+    if not isinstance(actuation, Mapping):
+        c.fail('actuation', 'must be a mapping with mask and tau_max')
+    for key in actuation:
+        if key not in ('mask', 'tau_max'):
+            c.fail(f'actuation.{key}', 'unknown key; allowed: mask, tau_max')
     name = c.get('name')
     if not isinstance(name, str) or not name:
         c.fail('name', 'must be a non-empty string')

@@ -137,7 +137,7 @@ def lockstep_loop_rate(duration: float = 3.0, dt: float = 0.001, record: bool = 
         written.
 
     """
-    from auv_nn_control.demo import LockstepRun
+    from auv_nn_control.ros.demo import LockstepRun
     from auv_nn_control.scenario import load_scenario
     tmp = None
     bag = None

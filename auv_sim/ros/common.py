@@ -12,9 +12,7 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""
-Pieces every node of the package shares: QoS, diagnostics, the Jazzy ``main()`` and executors.
-"""
+"""Pieces every node of the package shares: QoS, diagnostics, the Jazzy main() and executors."""
 
 import sys
 from typing import Callable, List, Optional

@@ -19,7 +19,7 @@ Plant, controller and trajectory nodes run in one process over DDS; a probe node
 wrench and odom.  The numpy loop runs the same plant, controller, trajectory and dt.
 """
 
-from auv_nn_control.demo import LockstepRun
+from auv_nn_control.ros.demo import LockstepRun
 from auv_nn_control.scenario import load_scenario
 from auv_nn_control.simulation import run
 from auv_sim.ros.common import LOOP_QOS

@@ -19,8 +19,8 @@ The shipped ROS 2 params files: parsed by rcl exactly as ``--params-file`` does.
 import glob
 import os
 
-from auv_nn_control.demo import node_parameters, params_file_text
 from auv_nn_control.ros.controller_node import ControllerNode
+from auv_nn_control.ros.demo import node_parameters, params_file_text
 from auv_nn_control.ros.trajectory_node import TrajectoryNode
 from auv_nn_control.scenario import load_scenario
 from auv_sim.ros.plant_node import PlantNode
