@@ -31,7 +31,13 @@ __all__ = ['main', 'build_parser']
 
 def _progress(label: str):
     """Return a callback that draws a one-line progress bar on stderr."""
+    last = [-1]
+
     def cb(frac: float) -> None:
+        pct = int(frac * 100)
+        if pct == last[0]:
+            return
+        last[0] = pct
         n = int(frac * 30)
         sys.stderr.write(f'\r{label:<18} [{"#" * n}{"." * (30 - n)}] {frac * 100:5.1f} %')
         if frac >= 1.0:

@@ -69,7 +69,7 @@ def params_file_text(sc: Scenario, kind: Optional[str] = None, dt: Optional[floa
     params = node_parameters(sc, kind, dt, duration)
     params['plant']['wait_for_subscribers'] = 1
     params['plant']['wait_for_clock_subscribers'] = 1
-    params['recorder'] = {'bag_path': f'bags/{sc.name}'}
+    params['recorder'] = {'bag_path': f'bags/{sc.name}', 'stamp_source': 'header'}
     doc = {name: {'ros__parameters': vals} for name, vals in params.items()}
     head = (f'# ROS 2 params file for scenario {sc.name!r} ({sc.path or sc.name}).\n'
             '# Written by: auv-nn params --scenario ' + sc.name + '\n'
@@ -124,7 +124,7 @@ class LockstepRun:
             self.recorder = None
             if bag is not None:
                 from auv_nn_control.ros.recorder_node import RecorderNode
-                rec = {'bag_path': bag, 'use_sim_time': False}
+                rec = {'bag_path': bag, 'stamp_source': 'header'}
                 rec.update(params.get('recorder', {}))
                 self.recorder = RecorderNode(context=self.context,
                                              parameter_overrides=_overrides(rec))
@@ -192,12 +192,12 @@ def run_lockstep(scenario: Scenario, **kwargs) -> LockstepRun:
 def summarise_bag(bag: str) -> dict:
     """Compute the demo summary from a recorded bag: RMS error, peak wrench, weight norm."""
     from auv_nn_control.recording import read_bag
-    msgs = read_bag(bag, ['controller/error', 'wrench', 'controller/weights'])
+    msgs = read_bag(bag, ['/controller/error', '/wrench', '/controller/weights'])
     e = np.array([[m.twist.linear.x, m.twist.linear.y, m.twist.linear.z, m.twist.angular.x,
-                   m.twist.angular.y, m.twist.angular.z] for _, m in msgs['controller/error']])
+                   m.twist.angular.y, m.twist.angular.z] for _, m in msgs['/controller/error']])
     tau = np.array([[m.wrench.force.x, m.wrench.force.y, m.wrench.force.z, m.wrench.torque.x,
-                     m.wrench.torque.y, m.wrench.torque.z] for _, m in msgs['wrench']])
-    w = np.array([list(m.data) for _, m in msgs['controller/weights']])
+                     m.wrench.torque.y, m.wrench.torque.z] for _, m in msgs['/wrench']])
+    w = np.array([list(m.data) for _, m in msgs['/controller/weights']])
     return {
         'steps': len(e), 'rms': np.sqrt(np.mean(e * e, axis=0)).tolist(),
         'tau_peak': np.max(np.abs(tau), axis=0).tolist(),
