@@ -69,7 +69,8 @@ def params_file_text(sc: Scenario, kind: Optional[str] = None, dt: Optional[floa
     params = node_parameters(sc, kind, dt, duration)
     params['plant']['wait_for_subscribers'] = 1
     params['plant']['wait_for_clock_subscribers'] = 1
-    params['recorder'] = {'bag_path': f'bags/{sc.name}', 'stamp_source': 'header'}
+    params['recorder'] = {'bag_path': f'bags/{sc.name}', 'stamp_source': 'header',
+                          'use_sim_time': True}
     doc = {name: {'ros__parameters': vals} for name, vals in params.items()}
     head = (f'# ROS 2 params file for scenario {sc.name!r} ({sc.path or sc.name}).\n'
             '# Written by: auv-nn params --scenario ' + sc.name + '\n'
@@ -124,7 +125,7 @@ class LockstepRun:
             self.recorder = None
             if bag is not None:
                 from auv_nn_control.ros.recorder_node import RecorderNode
-                rec = {'bag_path': bag, 'stamp_source': 'header'}
+                rec = {'bag_path': bag, 'stamp_source': 'header', 'use_sim_time': True}
                 rec.update(params.get('recorder', {}))
                 self.recorder = RecorderNode(context=self.context,
                                              parameter_overrides=_overrides(rec))

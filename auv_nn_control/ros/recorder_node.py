@@ -32,9 +32,9 @@ Timestamps (``stamp_source``):
 - ``receipt`` (default, as rosbag2): the node clock at receipt, which follows ``/clock`` when
   ``use_sim_time`` is true;
 - ``header``: the message's ``header.stamp`` (or the ``Time`` it starts with, as
-  ``rosgraph_msgs/Clock``), read from the CDR bytes; the receipt time for types without one
-  and for a zero stamp. In lock-step this makes the bag independent of the order in which the
-  executor serves ``/clock`` and the data topics.
+  ``rosgraph_msgs/Clock``), read from the CDR bytes, zero included (lock-step starts at
+  t = 0); the receipt time for types without one. In lock-step this makes the bag
+  independent of the order in which the executor serves ``/clock`` and the data topics.
 
 Health goes to ``/diagnostics`` once a second (wall clock): messages written, per-topic counts,
 topics still waiting for a type, lost messages and QoS problems reported by the middleware.
@@ -61,6 +61,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.executors import ExternalShutdownException
 from rclpy.experimental import EventsExecutor
+from rclpy.logging import get_logger
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import (
@@ -137,7 +138,7 @@ def _stamp_reader(msg_class):
             return None
         sec, nanosec = (little if data[1] & 1 else big).unpack_from(data, 4)
         t_ns = sec * 1_000_000_000 + nanosec
-        return t_ns if t_ns > 0 else None
+        return t_ns if t_ns >= 0 else None
 
     return read
 
@@ -300,7 +301,7 @@ class RecorderNode(Node):
             return
         # After a signal the context is already shut down and /rosout is gone: log locally.
         logger = (self.get_logger() if self.context.ok()
-                  else rclpy.logging.get_logger(self.get_logger().name))
+                  else get_logger(self.get_logger().name))
         try:
             bag.close()
         except BagError as exc:

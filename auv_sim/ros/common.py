@@ -101,7 +101,10 @@ def run_node(factory: Callable[..., Node], args: Optional[List[str]] = None,
     line and gives exit status 2.  With ``done_attr`` naming a Future of the node, spinning
     ends when it completes (a plant with a finite duration).
     """
+    # SIGINT ends the loop below through rclpy's own handler (the context shuts down);
+    # EventsExecutor.spin() would not return after that, so the loop polls the context.
     rclpy.init(args=args)
+    context = rclpy.get_default_context()
     node = None
     status = 0
     try:
@@ -109,10 +112,8 @@ def run_node(factory: Callable[..., Node], args: Optional[List[str]] = None,
         ex = make_executor(kind=executor)
         ex.add_node(node)
         done = getattr(node, done_attr) if done_attr else None
-        if done is not None:
-            ex.spin_until_future_complete(done)
-        else:
-            ex.spin()
+        while context.ok() and not (done is not None and done.done()):
+            ex.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except ValueError as exc:

@@ -68,6 +68,12 @@ PLANT_PARAMS = [
     ParamSpec('wait_for_clock_subscribers', 0, 'lock-step start: wait until /clock has this '
               'many subscribers (the trajectory node is one)', 'int', low=0, high=100,
               read_only=True),
+    ParamSpec('wait_for_wrench_subscribers', 1, 'lock-step start: wait until the graph shows '
+              'this many wrench subscriptions (the plant is one, a recorder another)', 'int',
+              low=0, high=100, read_only=True),
+    ParamSpec('start_delay', 0.0, 'lock-step start: extra wall time after the peers are seen, '
+              'for the other processes to match each other', low=0.0, high=60.0,
+              read_only=True, unit='s'),
     ParamSpec('current', [0.0, 0.0, 0.0], 'constant ocean current in NED', 'double_array', 3,
               low=-10.0, high=10.0, read_only=True, unit='m/s'),
     ParamSpec('current_sigma', 0.0, 'Gauss-Markov current standard deviation per axis',
@@ -124,6 +130,7 @@ class PlantNode(Node):
         self.t_ns = 0
         self.tau_cmd = np.zeros(6)
         self.started = False
+        self._peers_seen = None
         self.done = False
         self.done_future = Future()
         self.counts = {'wrench_ok': 0, 'rejected_nonfinite': 0, 'rejected_frame': 0,
@@ -196,6 +203,13 @@ class PlantNode(Node):
             return
         if (self.pub_clock is not None and self.pub_clock.get_subscription_count()
                 < self.p['wait_for_clock_subscribers']):
+            return
+        if self.count_subscribers('wrench') < self.p['wait_for_wrench_subscribers']:
+            return
+        now = self.get_clock().now()
+        if self._peers_seen is None:
+            self._peers_seen = now
+        if (now - self._peers_seen).nanoseconds * 1e-9 < self.p['start_delay']:
             return
         self.started = True
         self._start_timer.cancel()

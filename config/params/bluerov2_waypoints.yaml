@@ -40,4 +40,4 @@ controller:
 trajectory:
   ros__parameters: {scenario: bluerov2_waypoints, mode: lockstep}
 recorder:
-  ros__parameters: {bag_path: bags/bluerov2_waypoints, stamp_source: header}
+  ros__parameters: {bag_path: bags/bluerov2_waypoints, stamp_source: header, use_sim_time: true}

@@ -40,4 +40,4 @@ controller:
 trajectory:
   ros__parameters: {scenario: paper_remus100_fossen, mode: lockstep}
 recorder:
-  ros__parameters: {bag_path: bags/paper_remus100_fossen, stamp_source: header}
+  ros__parameters: {bag_path: bags/paper_remus100_fossen, stamp_source: header, use_sim_time: true}

@@ -1,0 +1,241 @@
+# Copyright 2026 The auv_nn_control Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Unit tests of auv_nn_control.recording: bags written by BagWriter read back by three readers.
+
+Messages are serialized with the rosbags typestore, so the test needs no rclpy.
+"""
+
+from pathlib import Path
+
+from auv_nn_control.recording import (
+    bag_topics, BAG_VERSION, BagError, BagWriter, default_typestore, read_bag)
+from mcap.exceptions import EndOfFile
+from mcap.reader import make_reader
+from mcap.stream_reader import StreamReader
+from mcap_ros2.reader import read_ros2_messages
+import numpy as np
+import pytest
+from rosbags.rosbag2 import Reader
+import yaml
+
+TS = default_typestore()
+N = 300
+ODOM = 'nav_msgs/msg/Odometry'
+WRENCH = 'geometry_msgs/msg/WrenchStamped'
+
+
+def _t(t_ns: int):
+    Time = TS.types['builtin_interfaces/msg/Time']
+    return Time(sec=t_ns // 10**9, nanosec=t_ns % 10**9)
+
+
+def _v3(x: float, y: float, z: float):
+    return TS.types['geometry_msgs/msg/Vector3'](x=x, y=y, z=z)
+
+
+def odom_cdr(k: int) -> bytes:
+    """Serialize an Odometry whose values encode the index ``k``."""
+    T = TS.types
+    msg = T[ODOM](
+        header=T['std_msgs/msg/Header'](stamp=_t(k * 10**6), frame_id='map_ned'),
+        child_frame_id='base_link_frd',
+        pose=T['geometry_msgs/msg/PoseWithCovariance'](
+            pose=T['geometry_msgs/msg/Pose'](
+                position=T['geometry_msgs/msg/Point'](x=float(k), y=-2.0 * k, z=0.5),
+                orientation=T['geometry_msgs/msg/Quaternion'](x=0.0, y=0.0, z=0.0, w=1.0)),
+            covariance=np.full(36, 0.25)),
+        twist=T['geometry_msgs/msg/TwistWithCovariance'](
+            twist=T['geometry_msgs/msg/Twist'](linear=_v3(1.0 + k, 0.0, 0.0),
+                                               angular=_v3(0.0, 0.0, 0.01 * k)),
+            covariance=np.zeros(36)))
+    return bytes(TS.serialize_cdr(msg, ODOM))
+
+
+def wrench_cdr(k: int) -> bytes:
+    """Serialize a WrenchStamped whose values encode the index ``k``."""
+    T = TS.types
+    msg = T[WRENCH](
+        header=T['std_msgs/msg/Header'](stamp=_t(k * 10**6), frame_id='base_link_frd'),
+        wrench=T['geometry_msgs/msg/Wrench'](force=_v3(10.0 * k, 0.0, 0.0),
+                                             torque=_v3(0.0, -k, 3.0)))
+    return bytes(TS.serialize_cdr(msg, WRENCH))
+
+
+def write_bag(path: Path, n: int = N, **kwargs) -> BagWriter:
+    with BagWriter(path, **kwargs) as bag:
+        bag.add_topic('/odom', ODOM)
+        bag.add_topic('/wrench', WRENCH)
+        for k in range(n):
+            bag.write('/odom', k * 10**6, odom_cdr(k))
+            bag.write('/wrench', k * 10**6 + 500, wrench_cdr(k))
+    return bag
+
+
+@pytest.fixture
+def bag(tmp_path) -> Path:
+    path = tmp_path / 'run1'
+    write_bag(path)
+    return path
+
+
+def test_layout_and_metadata(bag):
+    assert sorted(p.name for p in bag.iterdir()) == ['metadata.yaml', 'run1.mcap']
+    info = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    assert info['version'] == BAG_VERSION
+    assert info['storage_identifier'] == 'mcap'
+    assert info['relative_file_paths'] == ['run1.mcap']
+    assert info['message_count'] == 2 * N
+    topics = {t['topic_metadata']['name']: t for t in info['topics_with_message_count']}
+    assert topics['/odom']['message_count'] == N
+    assert topics['/odom']['topic_metadata']['type'] == ODOM
+    assert topics['/wrench']['topic_metadata']['type_description_hash'].startswith('RIHS01_')
+    assert bag_topics(bag) == {'/odom': (ODOM, N), '/wrench': (WRENCH, N)}
+
+
+def test_read_bag_values(bag):
+    data = read_bag(bag)
+    assert set(data) == {'/odom', '/wrench'}
+    assert len(data['/odom']) == N and len(data['/wrench']) == N
+    for k, (t_ns, msg) in enumerate(data['/odom']):
+        assert t_ns == k * 10**6
+        assert msg.pose.pose.position.x == float(k)
+        assert msg.pose.pose.position.y == -2.0 * k
+        assert msg.twist.twist.angular.z == 0.01 * k
+        assert msg.header.stamp.nanosec == (k * 10**6) % 10**9
+        assert msg.child_frame_id == 'base_link_frd'
+        np.testing.assert_array_equal(msg.pose.covariance, np.full(36, 0.25))
+    for k, (t_ns, msg) in enumerate(data['/wrench']):
+        assert t_ns == k * 10**6 + 500
+        assert (msg.wrench.force.x, msg.wrench.torque.y, msg.wrench.torque.z) == (
+            10.0 * k, -float(k), 3.0)
+    only = read_bag(bag, topics=['/wrench'])
+    assert list(only) == ['/wrench'] and len(only['/wrench']) == N
+
+
+def test_rosbags_reader_sees_definitions_and_counts(bag):
+    with Reader(bag) as reader:
+        assert reader.message_count == 2 * N
+        conns = {c.topic: c for c in reader.connections}
+        assert conns['/odom'].msgcount == N
+        assert conns['/odom'].digest == TS.hash_rihs01(ODOM)
+        assert 'geometry_msgs/PoseWithCovariance pose' in conns['/odom'].msgdef.data
+        n = sum(1 for _ in reader.messages())
+    assert n == 2 * N
+
+
+def test_mcap_ros2_reader_decodes(bag):
+    mcap_file = bag / 'run1.mcap'
+    with mcap_file.open('rb') as f:
+        summary = make_reader(f).get_summary()
+    schemas = {s.name: s for s in summary.schemas.values()}
+    assert schemas[ODOM].encoding == 'ros2msg'
+    assert summary.statistics.message_count == 2 * N
+    odom = list(read_ros2_messages(str(mcap_file), topics=['/odom']))
+    wrench = list(read_ros2_messages(str(mcap_file), topics=['/wrench']))
+    assert len(odom) == N and len(wrench) == N
+    for k, m in enumerate(odom):
+        assert m.channel.topic == '/odom'
+        assert m.log_time_ns == k * 10**6
+        assert m.ros_msg.pose.pose.position.x == float(k)
+        assert m.ros_msg.header.frame_id == 'map_ned'
+    assert [m.ros_msg.wrench.force.x for m in wrench] == [10.0 * k for k in range(N)]
+
+
+def test_chunks_are_flushed_while_writing(tmp_path):
+    path = tmp_path / 'live'
+    bag = BagWriter(path, chunk_size=16 * 1024, max_chunk_age=None)
+    bag.add_topic('/odom', ODOM)
+    for k in range(200):
+        bag.write('/odom', k * 10**6, odom_cdr(k))
+    # Before close (as after a SIGKILL): no metadata.yaml, the flushed chunks are on disk.
+    assert not (path / 'metadata.yaml').exists()
+    with pytest.raises(BagError, match='metadata.yaml is missing'):
+        read_bag(path)
+    with bag.mcap_path.open('rb') as f:
+        reader = StreamReader(f, skip_magic=False, emit_chunks=False)
+        seen = 0
+        try:
+            for record in reader.records:
+                seen += type(record).__name__ == 'Message'
+        except EndOfFile:
+            pass  # the file ends inside the summary-less tail, as after a SIGKILL
+    assert 200 - 25 <= seen < 200  # at most one 16 KiB chunk (about 21 messages) pending
+    bag.flush()
+    bag.close()
+    bag.close()  # idempotent
+    assert len(read_bag(path)['/odom']) == 200
+
+
+def test_writer_errors(tmp_path, bag):
+    with pytest.raises(BagError, match='exists already'):
+        BagWriter(bag)
+    writer = BagWriter(tmp_path / 'b2')
+    with pytest.raises(BagError, match='not in the typestore'):
+        writer.add_topic('/x', 'no_msgs/msg/Nope')
+    writer.add_topic('/odom', ODOM)
+    writer.add_topic('/odom', ODOM)  # no-op
+    with pytest.raises(BagError, match='already recorded as nav_msgs/msg/Odometry'):
+        writer.add_topic('/odom', WRENCH)
+    with pytest.raises(BagError, match="topic '/other' was not added"):
+        writer.write('/other', 0, b'')
+    writer.close()
+    with pytest.raises(BagError, match='write on a closed bag'):
+        writer.write('/odom', 0, odom_cdr(0))
+    assert writer.counts == {'/odom': 0}
+    assert issubclass(BagError, ValueError)
+
+
+def test_missing_path(tmp_path):
+    missing = tmp_path / 'nope'
+    with pytest.raises(BagError, match=f'^{missing}: no such bag'):
+        read_bag(missing)
+
+
+def test_directory_without_metadata(tmp_path):
+    (tmp_path / 'empty').mkdir()
+    with pytest.raises(BagError, match='empty: not a rosbag2 bag directory, metadata.yaml'):
+        read_bag(tmp_path / 'empty')
+
+
+def test_missing_topic(bag):
+    with pytest.raises(BagError, match=r'run1: topics not in the bag: /accel \(the bag has: '):
+        read_bag(bag, topics=['/odom', '/accel'])
+
+
+@pytest.mark.parametrize('keep', [0.0, 0.5, 0.9, 0.999])
+def test_truncated_mcap(bag, tmp_path, keep):
+    mcap_file = bag / 'run1.mcap'
+    data = mcap_file.read_bytes()
+    mcap_file.write_bytes(data[:int(len(data) * keep)])
+    with pytest.raises(BagError) as info:
+        read_bag(bag)
+    message = str(info.value)
+    assert 'run1' in message and 'cannot read bag' in message
+    assert '\n' not in message
+
+
+@pytest.mark.parametrize('where', ['magic', 'footer', 'chunk'])
+def test_corrupt_mcap(bag, where):
+    mcap_file = bag / 'run1.mcap'
+    data = bytearray(mcap_file.read_bytes())
+    with mcap_file.open('rb') as f:
+        chunk = make_reader(f).get_summary().chunk_indexes[1]
+    # chunk records: opcode (1) + length (8) + 40 bytes of chunk header, then the records
+    at = {'magic': 0, 'footer': len(data) - 8 - 20, 'chunk': chunk.chunk_start_offset + 49}[where]
+    data[at:at + 16] = b'\xee' * 16
+    mcap_file.write_bytes(bytes(data))
+    with pytest.raises(BagError, match='run1.*cannot read bag'):
+        read_bag(bag)
