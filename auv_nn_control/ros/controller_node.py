@@ -104,6 +104,8 @@ CONTROLLER_PARAMS = [
               'trajectory', 'string', choices=('lockstep', 'realtime'), read_only=True),
     ParamSpec('watchdog_timeout', 0.5, 'zero wrench when no odom arrives for this long '
               '(wall clock)', low=0.0, low_open=True, high=3600.0, unit='s'),
+    ParamSpec('input_limit', 1e5, 'inputs with any |value| above this are rejected as '
+              'implausible (m, rad, m/s, rad/s, m/s^2)', low=0.0, low_open=True, high=1e12),
     ParamSpec('telemetry', True, 'publish telemetry under controller/', 'bool'),
     ParamSpec('telemetry_decimation', 1, 'publish telemetry every n-th step', 'int', low=1,
               high=100000),
@@ -187,7 +189,8 @@ class ControllerNode(Node):
         self.body_frame = self.p['body_frame']
         self.counts = dict.fromkeys((
             'steps', 'rejected_nonfinite', 'rejected_frame', 'rejected_out_of_order',
-            'skipped_adaptation', 'watchdog_trips', 'saturated_steps'), 0)
+            'rejected_implausible', 'skipped_adaptation', 'watchdog_trips', 'saturated_steps'),
+            0)
         self._odom = self._accel = self._traj = None   # (t_ns, arrays...)
         self._last_t_ns: Optional[int] = None
         self._last_odom_wall = None
@@ -344,6 +347,15 @@ class ControllerNode(Node):
         t_ns = o[0]
         if self._last_t_ns is not None and t_ns <= self._last_t_ns:
             return
+        limit = self.p['input_limit']
+        for name, arr in (('odom pose', o[1]), ('odom twist', o[2]), ('accel', a[1]),
+                          ('trajectory pose', d[1]), ('trajectory twist', d[2]),
+                          ('trajectory accel', d[3])):
+            if np.max(np.abs(arr)) > limit:
+                self._reject('rejected_implausible', f'{name} has |value| > input_limit '
+                             f'{limit:g}: {arr.tolist()}')
+                self._odom = None
+                return
         self._step(t_ns, o[1], o[2], a[1], d[1], d[2], d[3])
 
     def _step(self, t_ns, eta, nu, nu_dot, eta_d, nu_d, nu_dot_d) -> None:
@@ -465,7 +477,8 @@ class ControllerNode(Node):
             return ERROR, 'no fresh odom: zero wrench, adaptation frozen', values
         if not self.started:
             return WARN, 'waiting for odom, accel and trajectory', values
-        if self.counts['rejected_nonfinite'] or self.counts['rejected_frame']:
+        if (self.counts['rejected_nonfinite'] or self.counts['rejected_frame']
+                or self.counts['rejected_implausible']):
             return WARN, f'rejected inputs: {self.last_reject}', values
         return OK, 'running', values
 

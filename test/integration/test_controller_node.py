@@ -273,3 +273,75 @@ def test_weights_reset_save_load_round_trip(harness, tmp_path):
     assert h.set_params(vehicle_name='bluerov2_heavy')[0].successful
     r = h.call(load, Trigger.Request())
     assert not r.success and 'bluerov2_heavy' in r.message
+
+
+def _raw_odom(h, t, x=1.0, frame='map_ned', child='base_link_frd', qw=1.0):
+    odom = Odometry()
+    odom.header.frame_id = frame
+    odom.child_frame_id = child
+    odom.header.stamp.sec, odom.header.stamp.nanosec = divmod(int(round(t * 1e9)), 10**9)
+    odom.pose.pose.position.x = x
+    odom.pose.pose.orientation.w = qw
+    odom.twist.twist.linear.x = 2.0
+    return odom
+
+
+@pytest.mark.parametrize('case', [
+    'nan_position', 'inf_position', 'zero_quaternion', 'nan_accel', 'inf_trajectory',
+    'wrong_frame', 'wrong_child_frame', 'stamp_backwards', 'stamp_repeated', 'huge_values'])
+def test_malformed_inputs_counted_never_nan(harness, case):
+    """Malformed inputs are rejected and counted, shown on /diagnostics, and no NaN goes out."""
+    h = harness
+    h.send(t=1.0)
+    h.send(t=1.01)
+    before = dict(h.ctrl.counts)
+    n = len(h.wrenches)
+    t = 1.02
+    traj = MultiDOFJointTrajectory()
+    fill_trajectory(traj, t, np.zeros(6), np.array([2.5, 0, 0, 0, 0, 0.0]), np.zeros(6))
+    accel = AccelStamped()
+    fill_accel(accel, t, np.zeros(6))
+    odom = _raw_odom(h, t)
+    key = 'rejected_nonfinite'
+    if case == 'nan_position':
+        odom.pose.pose.position.y = float('nan')
+    elif case == 'inf_position':
+        odom.pose.pose.position.z = float('inf')
+    elif case == 'zero_quaternion':
+        odom.pose.pose.orientation.w = 0.0
+    elif case == 'nan_accel':
+        accel.accel.linear.x = float('nan')
+    elif case == 'inf_trajectory':
+        traj.points[0].velocities[0].linear.x = float('inf')
+    elif case == 'wrong_frame':
+        odom.header.frame_id = 'odom'
+        key = 'rejected_frame'
+    elif case == 'wrong_child_frame':
+        odom.child_frame_id = 'base_link'
+        key = 'rejected_frame'
+    elif case in ('stamp_backwards', 'stamp_repeated'):
+        odom = _raw_odom(h, 0.5 if case == 'stamp_backwards' else 1.01)
+        key = 'rejected_out_of_order'
+    elif case == 'huge_values':
+        odom.pose.pose.position.x = 1e300
+        odom.twist.twist.linear.x = 1e300
+        key = 'rejected_implausible'
+    h.pub_traj.publish(traj)
+    h.pub_accel.publish(accel)
+    h.pub_odom.publish(odom)
+    if key is not None:
+        assert h.spin_until(lambda: h.ctrl.counts[key] == before[key] + 1, timeout=3.0), (
+            case, h.ctrl.counts)
+        for _ in range(20):
+            h.ex.spin_once(timeout_sec=0.01)
+        assert len(h.wrenches) == n, f'{case}: a rejected input produced a wrench'
+        report = h.ctrl.diagnostics.publish().status[0]
+        values = {kv.key: kv.value for kv in report.values}
+        assert int(values[key]) == before[key] + 1
+    else:
+        h.spin_until(lambda: len(h.wrenches) > n, timeout=2.0)
+    assert all(np.all(np.isfinite(w)) for _, w in h.wrenches)
+    assert np.all(np.isfinite(h.ctrl.controller.W))
+    # and the loop goes on with good data
+    tau = h.send(t=2.0)
+    assert np.all(np.isfinite(tau))
