@@ -87,3 +87,31 @@ def test_lockstep_matches_numpy(kind, dt, duration):
     err[:, 3:] = (err[:, 3:] + np.pi) % (2 * np.pi) - np.pi
     assert np.max(np.abs(err)) <= 1e-9
     assert np.all(np.isfinite(tau_ros))
+
+
+def test_lockstep_reproducible_with_noise_and_current():
+    """Same config and seeds give the same messages, sensor noise and random current included."""
+    sc = load_scenario('paper')
+    extra = {'plant': {'wait_for_subscribers': 2, 'noise_std': [0.01, 0.001, 0.01, 0.05],
+                       'noise_seed': 7, 'current_sigma': 0.05, 'current_seed': 3}}
+    runs = []
+    for _ in range(2):
+        r = LockstepRun(sc, kind='lpnn', dt=0.01, duration=1.0, extra=extra)
+        probe = Probe(r.context)
+        r.add_node(probe)
+        try:
+            assert r.spin(timeout=60.0)
+            for _ in range(20):
+                r.executor.spin_once(timeout_sec=0.01)
+        finally:
+            r.close()
+        runs.append(probe)
+    a, b = runs
+    assert len(a.wrench) == len(b.wrench) == 100
+    for (ta, wa), (tb, wb) in zip(a.wrench, b.wrench):
+        assert ta == tb and np.array_equal(wa, wb)
+    for (ta, ea, na), (tb, eb, nb) in zip(a.odom, b.odom):
+        assert ta == tb and np.array_equal(ea, eb) and np.array_equal(na, nb)
+    # the noise is really there: the odom differs from the noise-free loop
+    ref = run(sc, kind='lpnn', dt=0.01, duration=1.0)
+    assert np.max(np.abs(np.array([o[1] for o in a.odom[:100]]) - ref.data['eta'])) > 1e-4
