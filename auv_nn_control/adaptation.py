@@ -32,6 +32,9 @@ linear ODE per row of W and is integrated exactly,
 ``W <- e^(-Gamma rho dt) W + (1 - e^(-Gamma rho dt)) / rho * phi s^T``; this equals the
 paper's continuous law for piecewise-constant inputs and, unlike explicit Euler, cannot
 overshoot for any dt.  ``method='euler'`` gives ``W <- W + dt Gamma (phi s^T - rho W)``.
+
+`AdaptationLaw` holds a config's constants unpacked (each `AdaptationConfig` builds one), so
+a step reads no config attributes; `adapt` uses it.
 """
 
 from dataclasses import dataclass
@@ -41,7 +44,7 @@ from typing import Union
 from auv_nn_control.basis import N_BASIS
 import numpy as np
 
-__all__ = ['AdaptationConfig', 'AdaptationError', 'adapt', 'LAWS']
+__all__ = ['AdaptationConfig', 'AdaptationError', 'AdaptationLaw', 'adapt', 'LAWS']
 
 LAWS = ('sigma', 'e_mod')
 METHODS = ('exact', 'euler')
@@ -101,12 +104,92 @@ class AdaptationConfig:
         if not (math.isfinite(self.dead_zone) and self.dead_zone >= 0.0):
             raise AdaptationError(
                 f'dead_zone: must be finite and >= 0, got {self.dead_zone}')
+        # Derived constants, computed once: the config is frozen.
+        object.__setattr__(self, '_law', AdaptationLaw(self))
 
     @property
     def gamma_column(self) -> np.ndarray:
         """Return Gamma's diagonal as a column, shape (68, 1) or (1, 1)."""
         g = np.asarray(self.gamma, dtype=float)
         return g.reshape(-1, 1) if g.ndim else g.reshape(1, 1)
+
+
+class AdaptationLaw:
+    """
+    An `AdaptationConfig` with its derived constants unpacked, for one step per sample.
+
+    Parameters
+    ----------
+    cfg : AdaptationConfig
+        The law and its options.
+
+    """
+
+    __slots__ = ('cfg', 'sigma', 'alpha', 'g', 'g_scalar', 'euler', 'w_max', 'project',
+                 'dead_zone', 'freeze')
+
+    def __init__(self, cfg: 'AdaptationConfig'):
+        self.cfg = cfg
+        self.sigma = cfg.law == 'sigma'
+        self.alpha = float(cfg.alpha)
+        self.g = np.array(cfg.gamma_column)
+        self.g.setflags(write=False)
+        self.g_scalar = float(self.g[0, 0]) if self.g.shape == (1, 1) else None
+        self.euler = cfg.method == 'euler'
+        self.w_max = float(cfg.w_max)
+        self.project = math.isfinite(self.w_max)
+        self.dead_zone = float(cfg.dead_zone)
+        self.freeze = bool(cfg.freeze_on_saturation)
+
+    def step(self, W: np.ndarray, phi: np.ndarray, s: np.ndarray, dt: float,
+             saturated: bool = False) -> tuple:
+        """
+        Advance the weights by one sample (see `adapt`).
+
+        Parameters
+        ----------
+        W : ndarray, shape (68, 6)
+            Present weights; not modified.
+        phi : ndarray, shape (68,)
+            Basis at this sample.
+        s : ndarray, shape (6,)
+            Combined error at this sample.
+        dt : float
+            Elapsed time since the previous sample, s (> 0).
+        saturated : bool
+            Whether the actuators saturated at this sample.
+
+        Returns
+        -------
+        W_new : ndarray, shape (68, 6)
+        adapted : bool
+
+        """
+        s_list = s.tolist()
+        s_norm = math.sqrt(sum([c * c for c in s_list]))
+        if s_norm < self.dead_zone or (saturated and self.freeze):
+            return W, False
+        rho = self.alpha if self.sigma else self.alpha * s_norm
+        g = self.g
+        if self.euler:
+            W_new = W + dt * g * (np.outer(phi, s) - rho * W)
+        elif rho > 0.0:
+            if self.g_scalar is not None:
+                decay = math.exp(-self.g_scalar * (rho * dt))
+                W_new = W * decay
+                W_new += np.multiply.outer(phi, s * ((1.0 - decay) / rho))
+            else:
+                decay = np.exp(-g * (rho * dt))
+                W_new = decay * W + ((1.0 - decay) / rho) * np.outer(phi, s)
+        elif self.g_scalar is not None:
+            W_new = W + np.multiply.outer(phi, s * (dt * self.g_scalar))
+        else:
+            W_new = W + (dt * g) * np.outer(phi, s)
+        if self.project:
+            n = math.sqrt(float(np.einsum('ij,ij->', W_new, W_new)))
+            if n > self.w_max:
+                W_new *= self.w_max / n
+        return W_new, True
 
 
 def adapt(W: np.ndarray, phi: np.ndarray, s: np.ndarray, dt: float, cfg: AdaptationConfig,
@@ -136,21 +219,4 @@ def adapt(W: np.ndarray, phi: np.ndarray, s: np.ndarray, dt: float, cfg: Adaptat
         False when the dead zone or the saturation freeze held the weights.
 
     """
-    s_norm = float(np.sqrt(s @ s))
-    if s_norm < cfg.dead_zone or (saturated and cfg.freeze_on_saturation):
-        return W, False
-    rho = cfg.alpha if cfg.law == 'sigma' else cfg.alpha * s_norm
-    g = cfg.gamma_column
-    drive = np.outer(phi, s)
-    if cfg.method == 'euler':
-        W_new = W + dt * g * (drive - rho * W)
-    elif rho > 0.0:
-        decay = np.exp(-g * (rho * dt))
-        W_new = decay * W + ((1.0 - decay) / rho) * drive
-    else:
-        W_new = W + (dt * g) * drive
-    if math.isfinite(cfg.w_max):
-        n = float(np.sqrt(np.sum(W_new * W_new)))
-        if n > cfg.w_max:
-            W_new = W_new * (cfg.w_max / n)
-    return W_new, True
+    return cfg._law.step(W, phi, np.asarray(s, dtype=float), dt, saturated)

@@ -31,15 +31,20 @@ actuation mask and the wrench limits apply.  ``M_RB = diag(m, m, m, I_xx, I_yy, 
 
 A step takes the elapsed ``dt`` and arrays and returns a `ControlOutput` with every part of
 the law, so the same code runs in a node, a numpy loop, a Monte Carlo batch and a bag replay.
+
+A step is written over Python floats (J, J_dot and J^T component-wise, gains unpacked when
+the config is set) because small numpy operations cost more than the arithmetic; the results
+equal the matrix form (`auv_sim.kinematics.J`, ``J_dot``) to rounding.
+`auv_nn_control.batch` runs N controllers with different gains at once.
 """
 
 from dataclasses import dataclass, field, replace
 import math
 from typing import Optional
 
-from auv_nn_control.adaptation import adapt, AdaptationConfig
-from auv_nn_control.basis import basis_into, N_BASIS
-from auv_sim.kinematics import J, J_dot, wrap_angle
+from auv_nn_control.adaptation import AdaptationConfig
+from auv_nn_control.basis import N_BASIS
+from auv_sim.kinematics import _COS_THETA_MIN, T_zyx
 import numpy as np
 
 __all__ = [
@@ -49,7 +54,6 @@ __all__ = [
 ]
 
 CONTROLLER_KINDS = ('lpnn', 'smc', 'pd')
-_ANGLES = slice(3, 6)
 
 
 class ControllerError(ValueError):
@@ -162,25 +166,126 @@ class ControlOutput:
     weight_norms: np.ndarray
 
 
+_PI = math.pi
+_TWO_PI = 2.0 * math.pi
+
+
+def _floats(a) -> list:
+    """Return a 6-vector as a list of Python floats."""
+    return a.tolist() if type(a) is np.ndarray else np.asarray(a, dtype=float).tolist()
+
+
+def _frame(phi: float, theta: float, psi: float) -> tuple:
+    """
+    Return the entries of J(eta) at one attitude, as Python floats.
+
+    Returns
+    -------
+    tuple
+        ``R00 .. R22`` (as `auv_sim.kinematics.R_zyx`), the non-trivial entries ``T01, T02,
+        T21, T22`` of `auv_sim.kinematics.T_zyx` and ``sin phi, cos phi, sin theta,
+        cos theta``.
+
+    Raises
+    ------
+    KinematicsError
+        Near ``theta = +-pi/2`` (raised by `auv_sim.kinematics.T_zyx`).
+
+    """
+    sphi, cphi = math.sin(phi), math.cos(phi)
+    sth, cth = math.sin(theta), math.cos(theta)
+    spsi, cpsi = math.sin(psi), math.cos(psi)
+    if -_COS_THETA_MIN < cth < _COS_THETA_MIN:
+        T_zyx(phi, theta)
+    tth = sth / cth
+    return (cpsi * cth, -spsi * cphi + cpsi * sth * sphi, spsi * sphi + cpsi * cphi * sth,
+            spsi * cth, cpsi * cphi + sphi * sth * spsi, -cpsi * sphi + sth * spsi * cphi,
+            -sth, cth * sphi, cth * cphi,
+            sphi * tth, cphi * tth, sphi / cth, cphi / cth,
+            sphi, cphi, sth, cth)
+
+
+def _j(f: tuple, a: list) -> list:
+    """Return ``J(eta) a`` for the frame ``f`` of `_frame`."""
+    R00, R01, R02, R10, R11, R12, R20, R21, R22, T01, T02, T21, T22, sphi, cphi, _, _ = f
+    x, y, z, p, q, r = a
+    return [R00 * x + R01 * y + R02 * z, R10 * x + R11 * y + R12 * z,
+            R20 * x + R21 * y + R22 * z, p + T01 * q + T02 * r, cphi * q - sphi * r,
+            T21 * q + T22 * r]
+
+
+def _j_t(f: tuple, a: list) -> list:
+    """Return ``J(eta)^T a``."""
+    R00, R01, R02, R10, R11, R12, R20, R21, R22, T01, T02, T21, T22, sphi, cphi, _, _ = f
+    x, y, z, p, q, r = a
+    return [R00 * x + R10 * y + R20 * z, R01 * x + R11 * y + R21 * z,
+            R02 * x + R12 * y + R22 * z, p, T01 * p + cphi * q + T21 * r,
+            T02 * p - sphi * q + T22 * r]
+
+
+def _j_inv(f: tuple, a: list) -> list:
+    """Return ``J(eta)^-1 a`` (R^T and the analytic inverse of T)."""
+    R00, R01, R02, R10, R11, R12, R20, R21, R22, _, _, _, _, sphi, cphi, sth, cth = f
+    x, y, z, p, q, r = a
+    return [R00 * x + R10 * y + R20 * z, R01 * x + R11 * y + R21 * z,
+            R02 * x + R12 * y + R22 * z, p - sth * r, cphi * q + cth * sphi * r,
+            -sphi * q + cth * cphi * r]
+
+
+def _earth(f: tuple, nu: list, nu_dot: list) -> tuple:
+    """
+    Return ``(q_dot, q_ddot)`` = ``(J nu, J_dot nu + J nu_dot)`` as lists.
+
+    ``J_dot`` is the analytic derivative of `auv_sim.kinematics.J_dot`: ``R S(omega)`` for
+    the translation and ``dT/dphi phi_dot + dT/dtheta theta_dot`` for the rotation.
+    """
+    R00, R01, R02, R10, R11, R12, R20, R21, R22, T01, T02, T21, T22, sphi, cphi, sth, cth = f
+    u, v, w, p, q, r = nu
+    ud, vd, wd, pd, qd, rd = nu_dot
+    phd = p + T01 * q + T02 * r
+    thd = cphi * q - sphi * r
+    cx, cy, cz = q * w - r * v, r * u - p * w, p * v - q * u
+    c2 = cth * cth
+    q_dot = [R00 * u + R01 * v + R02 * w, R10 * u + R11 * v + R12 * w,
+             R20 * u + R21 * v + R22 * w, phd, thd, T21 * q + T22 * r]
+    q_ddot = [
+        R00 * cx + R01 * cy + R02 * cz + (R00 * ud + R01 * vd + R02 * wd),
+        R10 * cx + R11 * cy + R12 * cz + (R10 * ud + R11 * vd + R12 * wd),
+        R20 * cx + R21 * cy + R22 * cz + (R20 * ud + R21 * vd + R22 * wd),
+        ((T02 * phd + sphi / c2 * thd) * q + (-T01 * phd + cphi / c2 * thd) * r
+         + (pd + T01 * qd + T02 * rd)),
+        (-sphi * phd) * q + (-cphi * phd) * r + (cphi * qd - sphi * rd),
+        ((T22 * phd + sphi * sth / c2 * thd) * q + (-T21 * phd + cphi * sth / c2 * thd) * r
+         + (T21 * qd + T22 * rd)),
+    ]
+    return q_dot, q_ddot
+
+
 def desired_to_body(eta_d: np.ndarray, eta_dot_d: np.ndarray, eta_ddot_d: np.ndarray):
     """Return (nu_d, nu_dot_d), the body-frame form of an earth-fixed desired motion."""
-    Jm = J(eta_d)
-    nu_d = np.linalg.solve(Jm, eta_dot_d)
-    nu_dot_d = np.linalg.solve(Jm, eta_ddot_d - J_dot(eta_d, nu_d) @ nu_d)
-    return nu_d, nu_dot_d
+    eta = _floats(eta_d)
+    f = _frame(eta[3], eta[4], eta[5])
+    nu = _j_inv(f, _floats(eta_dot_d))
+    jd = _earth(f, nu, (0.0,) * 6)[1]
+    a = _floats(eta_ddot_d)
+    nu_dot = _j_inv(f, [a[i] - jd[i] for i in range(6)])
+    return np.array(nu), np.array(nu_dot)
 
 
 def desired_to_earth(eta_d: np.ndarray, nu_d: np.ndarray, nu_dot_d: np.ndarray):
     """Return (q_dot_d, q_ddot_d) from the body-frame form carried on the trajectory topic."""
-    Jm = J(eta_d)
-    return Jm @ nu_d, J_dot(eta_d, nu_d) @ nu_d + Jm @ nu_dot_d
+    eta = _floats(eta_d)
+    q_dot, q_ddot = _earth(_frame(eta[3], eta[4], eta[5]), _floats(nu_d), _floats(nu_dot_d))
+    return np.array(q_dot), np.array(q_ddot)
 
 
 class Controller:
     """
     Base class: the PD part and the common bookkeeping.
 
-    Use `make_controller` to build the law named in a config.
+    Use `make_controller` to build the law named in a config.  The gains are unpacked into
+    Python floats when the config is set (`configure` or assigning ``config``), so a change
+    takes effect at the next step and a step reads no config attributes.
     """
 
     kind = 'pd'
@@ -189,6 +294,25 @@ class Controller:
         self.config = config
         self._phi = np.zeros(N_BASIS)
         self.reset()
+
+    @property
+    def config(self) -> ControllerConfig:
+        """The configuration in use."""
+        return self._config
+
+    @config.setter
+    def config(self, config: ControllerConfig) -> None:
+        self._config = config
+        self._derive(config)
+
+    def _derive(self, c: ControllerConfig) -> None:
+        """Unpack the values a step needs from the config."""
+        self._lam = tuple(c.lam.tolist())
+        self._m_rb = tuple(c.m_rb.tolist())
+        self._neg_k_pd = tuple((-c.k_pd).tolist())
+        self._mask = tuple(c.actuation_mask.tolist())
+        self._tau_max = tuple(c.tau_max.tolist())
+        self._dt_max = float(c.dt_max)
 
     def configure(self, config: ControllerConfig) -> None:
         """Replace the gains; state (weights) is kept.  Takes effect at the next step."""
@@ -235,28 +359,45 @@ class Controller:
         ControlOutput
 
         """
-        c = self.config
-        Jm = J(eta)
-        q_dot = Jm @ nu
-        q_ddot = J_dot(eta, nu) @ nu + Jm @ nu_dot
-        q_dot_d, q_ddot_d = desired_to_earth(eta_d, nu_d, nu_dot_d)
-        e = eta - eta_d
-        e[_ANGLES] = wrap_angle(e[_ANGLES])
-        e_dot = q_dot - q_dot_d
-        s = e_dot + c.lam * e
-        u_ff = c.m_rb * (q_ddot_d - c.lam * e_dot)
-        u_pd = -c.k_pd * s
-        u_x = self.extra_term(eta, q_dot, q_ddot, s)
-        u = u_ff + u_pd + u_x
-        tau_cmd = (Jm.T @ u) * c.actuation_mask
-        tau = np.clip(tau_cmd, -c.tau_max, c.tau_max)
-        saturated = bool(np.any(np.abs(tau_cmd) > c.tau_max))
-        ok_dt = dt is not None and 0.0 < dt <= c.dt_max
-        adapted = self.post_step(s, dt, saturated) if ok_dt else False
+        lam, m_rb, k_pd, tau_max = self._lam, self._m_rb, self._neg_k_pd, self._tau_max
+        eta_l, eta_d_l = _floats(eta), _floats(eta_d)
+        f = _frame(eta_l[3], eta_l[4], eta_l[5])
+        q_dot, q_ddot = _earth(f, _floats(nu), _floats(nu_dot))
+        q_dot_d, q_ddot_d = _earth(_frame(eta_d_l[3], eta_d_l[4], eta_d_l[5]),
+                                   _floats(nu_d), _floats(nu_dot_d))
+        e, s, u_ff, u_pd = [], [], [], []
+        for i in range(6):
+            ei = eta_l[i] - eta_d_l[i]
+            if i > 2:
+                ei = (ei + _PI) % _TWO_PI - _PI  # auv_sim.kinematics.wrap_angle
+            e_dot = q_dot[i] - q_dot_d[i]
+            si = e_dot + lam[i] * ei
+            e.append(ei)
+            s.append(si)
+            u_ff.append(m_rb[i] * (q_ddot_d[i] - lam[i] * e_dot))
+            u_pd.append(k_pd[i] * si)
+        q_dot_a, q_ddot_a, s_a = np.array(q_dot), np.array(q_ddot), np.array(s)
+        u_x = self.extra_term(eta if type(eta) is np.ndarray else np.asarray(eta, dtype=float),
+                              q_dot_a, q_ddot_a, s_a)
+        ux = u_x.tolist()
+        tau_cmd = _j_t(f, [u_ff[i] + u_pd[i] + ux[i] for i in range(6)])
+        tau = []
+        saturated = False
+        for i, m in enumerate(self._mask):
+            a = tau_cmd[i] * m
+            tau_cmd[i] = a
+            lim = tau_max[i]
+            if a > lim or a < -lim:
+                saturated = True
+                a = lim if a > lim else -lim
+            tau.append(a)
+        ok_dt = dt is not None and 0.0 < dt <= self._dt_max
+        adapted = self.post_step(s_a, dt, saturated) if ok_dt else False
         self.steps += 1
-        return ControlOutput(tau=tau, tau_cmd=tau_cmd, u_ff=u_ff, u_pd=u_pd, u_nn=u_x, e=e, s=s,
-                             q_dot=q_dot, q_ddot=q_ddot, saturated=saturated, adapted=adapted,
-                             weight_norms=self.weight_norms)
+        return ControlOutput(tau=np.array(tau), tau_cmd=np.array(tau_cmd), u_ff=np.array(u_ff),
+                             u_pd=np.array(u_pd), u_nn=u_x, e=np.array(e), s=s_a,
+                             q_dot=q_dot_a, q_ddot=q_ddot_a, saturated=saturated,
+                             adapted=adapted, weight_norms=self.weight_norms)
 
 
 class PDController(Controller):
@@ -270,19 +411,38 @@ class SMCController(Controller):
 
     kind = 'smc'
 
+    def _derive(self, c: ControllerConfig) -> None:
+        super()._derive(c)
+        self._boundary = tuple(c.boundary.tolist())
+        self._neg_k_rb = tuple((-c.k_rb).tolist())
+
     def extra_term(self, q, q_dot, q_ddot, s) -> np.ndarray:
         """Return ``-K_rb sat(s / Phi)``; Phi = 0 gives ``sign(s)``."""
-        c = self.config
-        phi_b = c.boundary
-        with np.errstate(divide='ignore', invalid='ignore'):
-            ratio = np.where(phi_b > 0.0, s / np.where(phi_b > 0.0, phi_b, 1.0), np.sign(s))
-        return -c.k_rb * np.clip(ratio, -1.0, 1.0)
+        out = []
+        for k, b, x in zip(self._neg_k_rb, self._boundary, s.tolist()):
+            if b > 0.0:
+                x = x / b
+            else:
+                x = 1.0 if x > 0.0 else (-1.0 if x < 0.0 else x)
+            out.append(k * min(max(x, -1.0), 1.0))
+        return np.array(out)
 
 
 class LPNNController(Controller):
     """The paper's LPNN law (eq. 15) with the adaptation of eq. 17 and its variants."""
 
     kind = 'lpnn'
+
+    def __init__(self, config: ControllerConfig):
+        super().__init__(config)
+        # Views into the basis buffer for the two Kronecker blocks (basis.py layout).
+        self._phi_kron = self._phi[12:48].reshape(6, 6)
+        self._phi_g = self._phi[48:52]
+        self._phi_gkron = self._phi[52:68].reshape(4, 4)
+
+    def _derive(self, c: ControllerConfig) -> None:
+        super()._derive(c)
+        self._law = c.adaptation._law
 
     def reset(self) -> None:
         """Clear the weights to zero and the step counter; the configuration is kept."""
@@ -300,15 +460,22 @@ class LPNNController(Controller):
         self.W = W
 
     def extra_term(self, q, q_dot, q_ddot, s) -> np.ndarray:
-        """Return ``-W_hat^T phi``."""
-        basis_into(self._phi, q, q_dot, q_ddot)
-        return -(self._phi @ self.W)
+        """Return ``-W_hat^T phi``, phi = `auv_nn_control.basis.basis` (q, q_dot, q_ddot)."""
+        phi = self._phi
+        phi[0:6] = q_ddot
+        phi[6:12] = q_dot
+        np.multiply.outer(q_dot, q_dot, out=self._phi_kron)
+        phi_r, theta = float(q[3]), float(q[4])
+        g = self._phi_g
+        g[:] = (math.sin(phi_r), math.sin(theta), math.cos(phi_r), math.cos(theta))
+        np.multiply.outer(g, g, out=self._phi_gkron)
+        return -(phi @ self.W)
 
     def post_step(self, s, dt, saturated) -> bool:
         """Advance W_hat with the configured law unless frozen."""
         if self.frozen:
             return False
-        self.W, adapted = adapt(self.W, self._phi, s, dt, self.config.adaptation, saturated)
+        self.W, adapted = self._law.step(self.W, self._phi, s, dt, saturated)
         return adapted
 
     @property
@@ -319,7 +486,8 @@ class LPNNController(Controller):
     @property
     def weight_norms(self) -> np.ndarray:
         """Return ||W_hat[:, i]|| per DOF."""
-        return np.sqrt(np.sum(self.W * self.W, axis=0))
+        W = self.W
+        return np.sqrt(np.einsum('ij,ij->j', W, W))
 
 
 _REGISTRY = {'pd': PDController, 'smc': SMCController, 'lpnn': LPNNController}

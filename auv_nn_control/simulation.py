@@ -28,17 +28,20 @@ The ROS lock-step loop runs the same sequence over DDS and reproduces this loop.
 
 from dataclasses import dataclass
 import time
-from typing import Callable, Dict, Optional
+from typing import Callable, Dict, Optional, Sequence, Union
 
+from auv_nn_control.batch import BatchController, BatchGains
 from auv_nn_control.controllers import (
-    Controller, desired_to_body, LPNNController, make_controller)
+    Controller, ControllerConfig, desired_to_body, LPNNController, make_controller)
 from auv_nn_control.scenario import Scenario
+from auv_sim.batch import BatchPlant
 from auv_sim.disturbances import OceanCurrent
 from auv_sim.simulator import Plant
-from auv_sim.vehicle import load_vehicle
+from auv_sim.vehicle import load_vehicle, Vehicle
 import numpy as np
 
-__all__ = ['RunResult', 'build_plant', 'run', 'metrics', 'DOF_NAMES']
+__all__ = ['RunResult', 'BatchResult', 'build_plant', 'run', 'run_batch', 'metrics',
+           'DOF_NAMES']
 
 DOF_NAMES = ('x', 'y', 'z', 'roll', 'pitch', 'yaw')
 SERIES = ('t', 'eta', 'nu', 'nu_dot', 'eta_d', 'q_dot_d', 'tau', 'tau_cmd', 'u_ff', 'u_pd',
@@ -168,3 +171,148 @@ def metrics(result: RunResult, settle: float = 0.0) -> dict:
         'finite': bool(np.all(np.isfinite(d['eta'])) and np.all(np.isfinite(d['tau']))),
         'steps_per_s': len(d['t']) / result.wall_time if result.wall_time > 0 else float('nan'),
     }
+
+
+@dataclass
+class BatchResult:
+    """
+    Summary of N closed-loop runs stepped together by `run_batch`.
+
+    Attributes
+    ----------
+    scenario : str
+    kinds : tuple of str
+        The law of each run.
+    dt : float
+        Control period, s.
+    steps : int
+        Control steps per run.
+    rms : ndarray, shape (N, 6)
+        RMS tracking error per DOF after ``settle`` (as `metrics`).
+    max_abs : ndarray, shape (N, 6)
+        Largest |e| per DOF over the whole run.
+    bounded : ndarray of bool, shape (N,)
+        True when the run stayed finite and every |e| stayed below ``e_max``.
+    W_final : ndarray, shape (N, 68, 6)
+        Final LPNN weights (zeros for the other laws).
+    wall_time : float
+        s.
+
+    """
+
+    scenario: str
+    kinds: tuple
+    dt: float
+    steps: int
+    rms: np.ndarray
+    max_abs: np.ndarray
+    bounded: np.ndarray
+    W_final: np.ndarray
+    wall_time: float
+
+
+def _per_run(name: str, value, n: int) -> list:
+    items = list(value) if isinstance(value, (list, tuple)) else [value] * n
+    if len(items) != n:
+        raise ValueError(f'run_batch: {name} must have one entry per run ({n}), got '
+                         f'{len(items)}')
+    return items
+
+
+def run_batch(scenario: Scenario, vehicles: Union[None, Vehicle, Sequence[Vehicle]] = None,
+              controller_configs: Union[None, ControllerConfig,
+                                        Sequence[ControllerConfig]] = None,
+              currents: Optional[np.ndarray] = None, dt: Optional[float] = None,
+              duration: Optional[float] = None, settle: float = 0.0,
+              e_max: float = 100.0) -> BatchResult:
+    """
+    Run N closed loops of one scenario together, each with its own vehicle, gains and current.
+
+    The sequence of a step is that of `run`; the plant is `auv_sim.batch.BatchPlant` and the
+    controllers `auv_nn_control.batch.BatchController` (one batch per law).  Per run the
+    result equals `run` with the same vehicle, config and constant current, to rounding.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        Trajectory, initial state, period, duration and defaults.
+    vehicles : Vehicle or sequence of Vehicle, optional
+        One per run, or one for all; the scenario's vehicle by default.
+    controller_configs : ControllerConfig or sequence of ControllerConfig, optional
+        One per run, or one for all; the scenario's controller by default.
+    currents : ndarray, shape (N, 3) or (3,), optional
+        Constant NED current per run, m/s; the scenario's constant current by default (a
+        scenario with a Gauss-Markov current, sigma > 0, needs explicit currents).
+    dt, duration : float, optional
+        Override the control period and duration, s.
+    settle : float
+        Ignore the first ``settle`` seconds in the RMS errors.
+    e_max : float
+        A run whose |e| exceeds this on any DOF (m or rad) is reported unbounded.
+
+    Returns
+    -------
+    BatchResult
+
+    """
+    dt = scenario.dt if dt is None else float(dt)
+    duration = scenario.duration if duration is None else float(duration)
+    counts = [len(x) for x in (vehicles, controller_configs)
+              if isinstance(x, (list, tuple))]
+    if currents is not None and np.ndim(currents) == 2:
+        counts.append(len(currents))
+    n_runs = counts[0] if counts else 1
+    if any(c != n_runs for c in counts):
+        raise ValueError(f'run_batch: vehicles, controller_configs and currents must have the '
+                         f'same number of runs, got {counts}')
+    if vehicles is None:
+        vehicles = load_vehicle(scenario.vehicle)
+    vs = _per_run('vehicles', vehicles, n_runs)
+    cfgs = _per_run('controller_configs',
+                    scenario.controller if controller_configs is None else controller_configs,
+                    n_runs)
+    if currents is None:
+        if scenario.current['sigma'] > 0.0:
+            raise ValueError('run_batch: the scenario has a Gauss-Markov current (sigma > 0); '
+                             'pass constant currents per run')
+        currents = scenario.current['v_c']
+    vc = np.broadcast_to(np.asarray(currents, dtype=float), (n_runs, 3))
+    traj = scenario.trajectory()
+    steps = int(round(duration / dt))
+    rms = np.zeros((n_runs, 6))
+    max_abs = np.zeros((n_runs, 6))
+    finite = np.ones(n_runs, dtype=bool)
+    W_final = np.zeros((n_runs, 68, 6))
+    kinds = tuple(c.kind for c in cfgs)
+    t0 = time.perf_counter()
+    for kind in sorted(set(kinds)):
+        idx = [i for i, k in enumerate(kinds) if k == kind]
+        plant = BatchPlant([vs[i] for i in idx], scenario.eta0, scenario.nu0, v_c=vc[idx],
+                           substeps=scenario.substeps, singular='nan')
+        ctrl = BatchController(BatchGains.from_configs([cfgs[i] for i in idx]))
+        eta, nu, nu_dot = plant.rows()
+        sq = np.zeros((6, len(idx)))
+        peak = np.zeros((6, len(idx)))
+        used = 0
+        with np.errstate(invalid='ignore', over='ignore', divide='ignore'):
+            for k in range(steps):
+                t = k * dt
+                eta_d, q_dot_d, q_ddot_d = traj.sample(t)
+                nu_d, nu_dot_d = desired_to_body(eta_d, q_dot_d, q_ddot_d)
+                o = ctrl.update_rows(dt if k else None, eta, nu, nu_dot, eta_d[:, None],
+                                     nu_d[:, None], nu_dot_d[:, None])
+                e = o['e']
+                np.fmax(peak, np.where(np.isfinite(e), np.abs(e), np.inf), out=peak)
+                if t >= settle:
+                    sq += e * e
+                    used += 1
+                plant.step_rows(o['tau'], dt)
+        rms[idx] = np.sqrt(sq / max(used, 1)).T
+        max_abs[idx] = peak.T
+        finite[idx] = np.all(np.isfinite(plant.rows()[0]), axis=0) & np.all(
+            np.isfinite(plant.rows()[1]), axis=0)
+        W_final[idx] = ctrl.W
+    bounded = finite & np.all(max_abs <= e_max, axis=1)
+    return BatchResult(scenario=scenario.name, kinds=kinds, dt=dt, steps=steps, rms=rms,
+                       max_abs=max_abs, bounded=bounded, W_final=W_final,
+                       wall_time=time.perf_counter() - t0)

@@ -62,7 +62,7 @@ class OceanCurrent:
     @property
     def active(self) -> bool:
         """Return True when the current can be non-zero."""
-        return bool(np.any(self.mean != 0.0) or self.sigma > 0.0)
+        return self.sigma > 0.0 or bool(self.mean.any())
 
     def value(self) -> np.ndarray:
         """Return the present NED current, m/s."""

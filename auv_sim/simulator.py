@@ -21,9 +21,11 @@ body acceleration evaluated at that state under the same applied wrench, which i
 accelerometer would report just before the next command.
 """
 
+import math
 from typing import Optional, Sequence
 
 from auv_sim.disturbances import OceanCurrent, pulse_wrench, WrenchPulse
+from auv_sim.fast_dynamics import FastDynamics
 from auv_sim.integrators import rk4_step
 from auv_sim.vehicle import dynamics, Vehicle
 import numpy as np
@@ -39,6 +41,11 @@ class Plant:
     """
     A simulated vehicle.
 
+    The state is integrated by `auv_sim.fast_dynamics.FastDynamics`, which evaluates the model
+    of `auv_sim.vehicle.dynamics` with Python floats; ``reference=True`` uses
+    `auv_sim.vehicle.dynamics` and `auv_sim.integrators.rk4_step` themselves (slow; for
+    cross-checks).  Both agree to rounding.
+
     Parameters
     ----------
     vehicle : Vehicle
@@ -51,13 +58,17 @@ class Plant:
         RK4 sub-steps per step.
     effectiveness : sequence of 6 floats, optional
         Actuator effectiveness per DOF (1 = nominal), applied after the limits.
+    reference : bool
+        Integrate with the reference implementation instead of the fast path.
 
     """
 
     def __init__(self, vehicle: Vehicle, eta0: Sequence[float] = (0.0,) * 6,
                  nu0: Sequence[float] = (0.0,) * 6, current: Optional[OceanCurrent] = None,
                  pulses: Sequence[WrenchPulse] = (), substeps: int = 1,
-                 effectiveness: Optional[Sequence[float]] = None):
+                 effectiveness: Optional[Sequence[float]] = None, reference: bool = False):
+        self.params = {'vehicle': vehicle}
+        self.reference = bool(reference)
         self.vehicle = vehicle
         self.substeps = int(substeps)
         if self.substeps < 1:
@@ -68,8 +79,20 @@ class Plant:
                               else np.asarray(effectiveness, dtype=float))
         self._eta0 = self._vec('eta0', eta0)
         self._nu0 = self._vec('nu0', nu0)
-        self.params = {'vehicle': vehicle}
         self.reset()
+
+    @property
+    def vehicle(self) -> Vehicle:
+        """The simulated vehicle; setting it rebuilds the fast model."""
+        return self._vehicle
+
+    @vehicle.setter
+    def vehicle(self, vehicle: Vehicle) -> None:
+        self._vehicle = vehicle
+        self._fast = FastDynamics(vehicle)
+        self._tau_max = tuple(float(c) for c in vehicle.tau_max)
+        self._mask = tuple(float(c) for c in vehicle.actuation_mask)
+        self.params['vehicle'] = vehicle
 
     @staticmethod
     def _vec(name: str, value) -> np.ndarray:
@@ -97,20 +120,40 @@ class Plant:
         """Body velocity [u, v, w, p, q, r], m/s and rad/s (a copy)."""
         return self.x[6:].copy()
 
+    def _actuate(self, tau_cmd: list) -> list:
+        """Return the delivered wrench as floats: clip to the limits, mask, effectiveness."""
+        eff = self.effectiveness.tolist()
+        lim, mask = self._tau_max, self._mask
+        out = []
+        for i in range(6):
+            t, m = tau_cmd[i], lim[i]
+            out.append((m if t > m else (-m if t < -m else t)) * mask[i] * eff[i])
+        return out
+
     def apply_actuators(self, tau_cmd: np.ndarray) -> np.ndarray:
         """Return the wrench the actuators deliver for a command: mask, limits, effectiveness."""
-        v = self.vehicle
-        return np.clip(tau_cmd, -v.tau_max, v.tau_max) * v.actuation_mask * self.effectiveness
+        return np.array(self._actuate(np.asarray(tau_cmd, dtype=float).tolist()))
 
     def _update_params(self, t: float) -> None:
         p = self.params
         p['v_c'] = self.current.value() if self.current.active else None
-        p['tau_dist'] = pulse_wrench(self.pulses, t)
+        p['tau_dist'] = pulse_wrench(self.pulses, t) if self.pulses else None
+
+    def _inputs(self) -> tuple:
+        """Return the environment of the present params as float sequences."""
+        p = self.params
+        v_c, td = p['v_c'], p['tau_dist']
+        return (None if v_c is None else v_c.tolist(), None if td is None else td.tolist(),
+                p.get('W'), p.get('B'))
 
     def acceleration(self, x: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """Return nu_dot at state ``x`` under the applied wrench ``tau``."""
         self._update_params(getattr(self, 't', 0.0))
-        return dynamics(self.t if hasattr(self, 't') else 0.0, x, tau, self.params)[6:]
+        if self.reference:
+            return dynamics(self.t if hasattr(self, 't') else 0.0, x, tau, self.params)[6:]
+        x = np.asarray(x, dtype=float).tolist()
+        tau = np.asarray(tau, dtype=float).tolist()
+        return np.array(self._fast.derivative(x, tau, *self._inputs())[6:])
 
     def step(self, tau_cmd: np.ndarray, dt: float):
         """
@@ -134,16 +177,26 @@ class Plant:
         tau_cmd = np.asarray(tau_cmd, dtype=float)
         if tau_cmd.shape != (6,):
             raise PlantError(f'Plant.step: tau must have 6 entries, got shape {tau_cmd.shape}')
-        if not np.all(np.isfinite(tau_cmd)):
-            raise PlantError(f'Plant.step: tau must be finite, got {tau_cmd.tolist()}')
-        if not (dt > 0.0 and np.isfinite(dt)):
+        tau_list = tau_cmd.tolist()
+        if not all(map(math.isfinite, tau_list)):
+            raise PlantError(f'Plant.step: tau must be finite, got {tau_list}')
+        if not (dt > 0.0 and math.isfinite(dt)):
             raise PlantError(f'Plant.step: dt must be finite and > 0, got {dt}')
-        self.tau_applied = self.apply_actuators(tau_cmd)
+        applied = self._actuate(tau_list)
+        self.tau_applied = np.array(applied)
         self._update_params(self.t)
-        self.x = rk4_step(dynamics, self.t, self.x, self.tau_applied, self.params, dt,
-                          self.substeps)
+        if self.reference:
+            self.x = rk4_step(dynamics, self.t, self.x, self.tau_applied, self.params, dt,
+                              self.substeps)
+        else:
+            self.x = np.array(self._fast.step(self.x.tolist(), applied, dt, self.substeps,
+                                              *self._inputs()))
         self.current.advance(dt)
         self.t += dt
         self._update_params(self.t)
-        self.nu_dot = dynamics(self.t, self.x, self.tau_applied, self.params)[6:]
+        if self.reference:
+            self.nu_dot = dynamics(self.t, self.x, self.tau_applied, self.params)[6:]
+        else:
+            self.nu_dot = np.array(
+                self._fast.derivative(self.x.tolist(), applied, *self._inputs())[6:])
         return self.x.copy(), self.nu_dot.copy()
