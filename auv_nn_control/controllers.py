@@ -449,6 +449,7 @@ class LPNNController(Controller):
         super().reset()
         self.W = np.zeros((N_BASIS, 6))
         self.frozen = False
+        self.rejected_updates = 0
 
     def set_weights(self, W: np.ndarray) -> None:
         """Load weights (a warm start); shape (68, 6), finite."""
@@ -475,7 +476,12 @@ class LPNNController(Controller):
         """Advance W_hat with the configured law unless frozen."""
         if self.frozen:
             return False
-        self.W, adapted = self._law.step(self.W, self._phi, s, dt, saturated)
+        W, adapted = self._law.step(self.W, self._phi, s, dt, saturated)
+        if adapted and not np.isfinite(W).all():
+            # Inputs so large that the update overflowed: keep the last finite weights.
+            self.rejected_updates += 1
+            return False
+        self.W = W
         return adapted
 
     @property

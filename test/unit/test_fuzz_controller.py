@@ -129,3 +129,18 @@ def test_set_weights_rejects_bad_arrays(W):
     else:
         with pytest.raises(ControllerError):
             c.set_weights(arr if arr.size != 408 else arr.reshape(68, 6))
+
+
+def test_overflowing_update_keeps_last_finite_weights():
+    """An input so large that phi s^T overflows leaves the weights finite and unchanged."""
+    c = make_controller(ControllerConfig(kind='lpnn'))
+    z = np.zeros(6)
+    nu_d = np.array([2.5, 0, 0, 0, 0, 0.0])
+    c.update(None, z, np.array([2.0, 0, 0, 0, 0, 0.0]), z, z, nu_d, z)
+    c.update(0.01, z, np.array([2.0, 0, 0, 0, 0, 0.0]), z, z, nu_d, z)
+    W = c.W.copy()
+    huge = np.array([1e300, 0, 0, 0, 0, 0.0])
+    out = c.update(0.01, huge, huge, z, z, nu_d, z)
+    assert not out.adapted
+    assert c.rejected_updates == 1
+    assert np.array_equal(c.W, W)
