@@ -127,8 +127,9 @@ def build_parser() -> argparse.ArgumentParser:
 def _extra_commands():
     """Yield the register functions of the optional sub-commands that import cleanly."""
     import importlib
-    for mod in ('auv_nn_control.ros.demo', 'auv_nn_control.analysis', 'auv_nn_control.bench',
-                'auv_nn_control.montecarlo', 'auv_nn_control.compare'):
+    for mod in ('auv_nn_control.ros.demo', 'auv_nn_control.ros.docs', 'auv_nn_control.analysis',
+                'auv_nn_control.bench', 'auv_nn_control.montecarlo',
+                'auv_nn_control.ros.compare', 'auv_nn_control.ros.replay_node'):
         try:
             m = importlib.import_module(mod)
         except ImportError:

@@ -72,7 +72,7 @@ def params_file_text(sc: Scenario, kind: Optional[str] = None, dt: Optional[floa
     params['recorder'] = {'bag_path': f'bags/{sc.name}', 'stamp_source': 'header',
                           'use_sim_time': True}
     doc = {name: {'ros__parameters': vals} for name, vals in params.items()}
-    head = (f'# ROS 2 params file for scenario {sc.name!r} ({sc.path or sc.name}).\n'
+    head = (f'# ROS 2 params file for scenario {sc.name!r}.\n'
             '# Written by: auv-nn params --scenario ' + sc.name + '\n'
             '# Use: ros2 run auv_nn_control <node> --ros-args --params-file <this file>\n')
     return head + yaml.safe_dump(doc, sort_keys=False, default_flow_style=None, width=99)

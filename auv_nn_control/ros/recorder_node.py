@@ -54,6 +54,7 @@ import time
 from typing import Dict, List, Optional, Tuple
 
 from auv_nn_control.recording import BagError, BagWriter, default_typestore
+from auv_nn_control.ros.controller_node import TELEMETRY_TOPICS
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 import rclpy
@@ -71,9 +72,9 @@ __all__ = [
     'DEFAULT_TOPICS', 'DEFAULT_TYPES', 'RecorderError', 'RecorderNode', 'STAMP_SOURCES', 'main',
 ]
 
-#: Controller telemetry topics (relative name -> type); the controller node's author fills
-#: this in. Until then ``controller/*`` in DEFAULT_TOPICS records whatever appears there.
-CONTROLLER_TELEMETRY_TYPES: Dict[str, str] = {}
+#: Controller telemetry topics (relative name -> type), subscribed from the start so the first
+#: steps are kept; ``controller/*`` in DEFAULT_TOPICS records anything else that appears there.
+CONTROLLER_TELEMETRY_TYPES: Dict[str, str] = dict(TELEMETRY_TOPICS)
 
 #: Static types of the loop's topics (DESIGN section 4), keyed by the name as written in
 #: ``topics``; the fallback when the graph does not show a topic yet.

@@ -1,4 +1,4 @@
-# ROS 2 params file for scenario 'bluerov2_waypoints' (/work/main/config/scenarios/bluerov2_waypoints.yaml).
+# ROS 2 params file for scenario 'bluerov2_waypoints'.
 # Written by: auv-nn params --scenario bluerov2_waypoints
 # Use: ros2 run auv_nn_control <node> --ros-args --params-file <this file>
 plant:

@@ -1,4 +1,4 @@
-# ROS 2 params file for scenario 'paper' (/work/main/config/scenarios/paper.yaml).
+# ROS 2 params file for scenario 'paper'.
 # Written by: auv-nn params --scenario paper
 # Use: ros2 run auv_nn_control <node> --ros-args --params-file <this file>
 plant:

@@ -1,4 +1,4 @@
-# ROS 2 params file for scenario 'paper_remus100_buoyant' (/work/main/config/scenarios/paper_remus100_buoyant.yaml).
+# ROS 2 params file for scenario 'paper_remus100_buoyant'.
 # Written by: auv-nn params --scenario paper_remus100_buoyant
 # Use: ros2 run auv_nn_control <node> --ros-args --params-file <this file>
 plant:

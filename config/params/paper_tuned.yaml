@@ -1,4 +1,4 @@
-# ROS 2 params file for scenario 'paper_tuned' (/work/main/config/scenarios/paper_tuned.yaml).
+# ROS 2 params file for scenario 'paper_tuned'.
 # Written by: auv-nn params --scenario paper_tuned
 # Use: ros2 run auv_nn_control <node> --ros-args --params-file <this file>
 plant:

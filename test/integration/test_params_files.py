@@ -12,9 +12,7 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""
-The shipped ROS 2 params files: parsed by rcl exactly as ``--params-file`` does.
-"""
+"""The shipped ROS 2 params files: parsed by rcl exactly as ``--params-file`` does."""
 
 import glob
 import os

@@ -12,9 +12,7 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""
-The README's parameter tables match the nodes' declared parameters.
-"""
+"""The README's parameter tables match the nodes' declared parameters."""
 
 import os
 

@@ -89,7 +89,7 @@ def test_wrench_finite_and_limited_weights_bounded(cfg, steps):
                     st.floats(min_value=0.5000001, max_value=1e9), st.just(math.nan),
                     st.just(math.inf)))
 def test_bad_dt_never_adapts(dt):
-    """dt <= 0, dt > dt_max, NaN or Inf computes the wrench but leaves the weights alone."""
+    """A dt <= 0, above dt_max, NaN or Inf computes the wrench but leaves the weights alone."""
     c = make_controller(ControllerConfig(kind='lpnn'))
     z = np.zeros(6)
     nu = np.array([2.0, 0.0, 0.1, 0.0, 0.05, 0.0])

@@ -38,7 +38,7 @@ PACKAGES = ('auv_nn_control', 'auv_sim')
 ROS_SUFFIXES = ('_msgs', '_srvs', '_interfaces')
 KINEMATICS = 'auv_sim.kinematics'
 # The engineer's tools wire a plant to a controller; they are not controller code.
-TOOLS = ('auv_nn_control.cli', 'auv_nn_control.simulation',
+TOOLS = ('auv_nn_control.cli', 'auv_nn_control.simulation', 'auv_nn_control.compare',
          'auv_nn_control.bench', 'auv_nn_control.montecarlo')
 
 

@@ -1,0 +1,288 @@
+# Copyright 2026 The auv_nn_control Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Controller comparison: the laws and their variants, the run plan and the comparison report.
+
+``auv-nn compare`` (registered by `auv_nn_control.ros.compare`, which runs the ROS lock-step
+loop) runs every law at every rate, records one bag per run and writes one report with the KPI
+table of all runs, the Fig. 4 analogue per rate and the Fig. 3 analogue of every LPNN run.
+
+A law is a name of `LAW_VARIANTS` or ``base/param=value/param=value`` with ``base`` one of
+``pd``, ``smc``, ``lpnn`` and the controller node's parameters (``lpnn/adaptation.gamma=2``).
+The variants beyond the paper:
+
+- ``lpnn_emod``: e-modification, leakage ``alpha ||s||`` with ``alpha = 5`` (at the paper's
+  ``||s|| ~ 0.01`` about the sigma-modification's 0.05 1/s);
+- ``lpnn_proj``: projection onto ``||W_hat||_F <= 1`` (below the ~1.4 the paper law reaches,
+  so the bound acts);
+- ``lpnn_freeze``: adaptation frozen while the wrench saturates.
+
+This module runs nothing itself: `run_compare` takes the function that runs one law.
+"""
+
+from dataclasses import dataclass
+import math
+import os
+import shutil
+import time
+from typing import Callable, Dict, List, Tuple
+
+from auv_nn_control.analysis import format_kpi_table, load_recording, write_report
+from auv_nn_control.scenario import load_scenario, Scenario
+import numpy as np
+import yaml
+
+__all__ = ['DEFAULT_DURATION', 'DEFAULT_LAWS', 'LAW_VARIANTS', 'Law', 'CompareError',
+           'add_arguments', 'parse_law', 'parse_laws', 'parse_rates', 'run_compare']
+
+#: Simulated seconds per run (at most the scenario's duration): the twelve default runs of the
+#: paper scenario take about 6 minutes here (2 cores, about 2000 lock-step steps/s).
+DEFAULT_DURATION = 60.0
+DEFAULT_LAWS = 'pd,smc,lpnn,lpnn_emod,lpnn_proj,lpnn_freeze'
+DEFAULT_RATES = '1000,100'
+BASE_LAWS = ('pd', 'smc', 'lpnn')
+
+#: Named laws: name -> (base law, controller parameter overrides).
+LAW_VARIANTS: Dict[str, Tuple[str, Dict]] = {
+    'pd': ('pd', {}),
+    'smc': ('smc', {}),
+    'lpnn': ('lpnn', {}),
+    'lpnn_emod': ('lpnn', {'adaptation.law': 'e_mod', 'adaptation.alpha': 5.0}),
+    'lpnn_proj': ('lpnn', {'adaptation.w_max': 1.0}),
+    'lpnn_freeze': ('lpnn', {'adaptation.freeze_on_saturation': True}),
+}
+
+
+class CompareError(ValueError):
+    """A ``compare`` option is invalid; the message names the option and the value."""
+
+
+@dataclass(frozen=True)
+class Law:
+    """
+    One law to compare.
+
+    Attributes
+    ----------
+    label : str
+        Name in tables, plots and file names.
+    kind : str
+        ``pd``, ``smc`` or ``lpnn``.
+    overrides : dict
+        Controller node parameter values on top of the scenario's.
+
+    """
+
+    label: str
+    kind: str
+    overrides: Dict
+
+
+def parse_law(spec: str, defaults: Dict = None) -> Law:
+    """
+    Parse one law: a name of `LAW_VARIANTS` or ``base/param=value/...``.
+
+    Parameters
+    ----------
+    spec : str
+        The law.
+    defaults : dict, optional
+        The controller node's parameter values; an int given for a float parameter is
+        converted, and an unknown parameter is refused.
+
+    Returns
+    -------
+    Law
+
+    Raises
+    ------
+    CompareError
+        Unknown name or parameter, or a malformed ``param=value``.
+
+    """
+    spec = spec.strip()
+    if spec in LAW_VARIANTS:
+        kind, over = LAW_VARIANTS[spec]
+        return Law(spec, kind, dict(over))
+    base, *items = spec.split('/')
+    if base not in LAW_VARIANTS or not items:
+        raise CompareError(f'--laws: unknown law {spec!r} (known: {", ".join(LAW_VARIANTS)}; '
+                           'or base/param=value, e.g. lpnn/adaptation.gamma=2)')
+    kind, over = LAW_VARIANTS[base]
+    over = dict(over)
+    for item in items:
+        key, sep, text = item.partition('=')
+        if not sep or not key:
+            raise CompareError(f'--laws: {spec!r}: {item!r} is not param=value')
+        try:
+            value = yaml.safe_load(text)
+        except yaml.YAMLError:
+            value = text
+        if defaults is not None:
+            if key not in defaults:
+                raise CompareError(f'--laws: {spec!r}: unknown controller parameter {key!r}')
+            if isinstance(defaults[key], float) and isinstance(value, int) \
+                    and not isinstance(value, bool):
+                value = float(value)
+            if isinstance(defaults[key], list) and isinstance(value, list):
+                value = [float(v) for v in value]
+        over[key] = value
+    return Law(spec, kind, over)
+
+
+def parse_laws(text: str, defaults: Dict = None) -> List[Law]:
+    """
+    Parse the comma-separated ``--laws`` option (labels must be unique).
+
+    Parameters
+    ----------
+    text : str
+        For example ``'pd,smc,lpnn,lpnn/adaptation.gamma=2'``.
+    defaults : dict, optional
+        The controller node's parameter values (see `parse_law`).
+
+    Returns
+    -------
+    list of Law
+
+    """
+    laws = [parse_law(s, defaults) for s in text.split(',') if s.strip()]
+    if not laws:
+        raise CompareError('--laws: no law given')
+    labels = [law.label for law in laws]
+    if len(set(labels)) != len(labels):
+        raise CompareError(f'--laws: a law is given twice in {text!r}')
+    return laws
+
+
+def parse_rates(text: str) -> List[float]:
+    """
+    Parse the comma-separated ``--rates`` option, Hz.
+
+    Parameters
+    ----------
+    text : str
+        For example ``'1000,100'``.
+
+    Returns
+    -------
+    list of float
+
+    """
+    try:
+        rates = [float(r) for r in text.split(',') if r.strip()]
+    except ValueError:
+        raise CompareError(f'--rates: {text!r} is not a comma-separated list of Hz') from None
+    if not rates or any(not (math.isfinite(r) and 0.0 < r <= 100000.0) for r in rates):
+        raise CompareError(f'--rates: {text!r}: rates must be in (0, 100000] Hz')
+    return rates
+
+
+def _stem(text: str) -> str:
+    return ''.join(c if c.isalnum() or c in '-_.' else '_' for c in text)
+
+
+#: Runs one law: (scenario, law, dt, duration, bag, progress) -> (steps, wall time in s).
+Runner = Callable[[Scenario, Law, float, float, str, Callable], Tuple[int, float]]
+
+
+def run_compare(args, runner: Runner, defaults: Dict = None, progress=None) -> int:
+    """
+    Run every law at every rate, record a bag each and write the comparison report.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        ``scenario``, ``rates``, ``duration``, ``laws``, ``out``, ``all_plots``, ``quiet``.
+    runner : callable
+        Runs one law into a bag (see ``Runner``).
+    defaults : dict, optional
+        The controller node's parameter values, to check ``base/param=value`` laws.
+    progress : callable, optional
+        ``progress(label)`` returns the per-run progress callback.
+
+    Returns
+    -------
+    int
+        Exit status (0).
+
+    """
+    t_start = time.perf_counter()
+    sc = load_scenario(args.scenario)
+    laws = parse_laws(args.laws, defaults)
+    rates = parse_rates(args.rates)
+    duration = float(args.duration) if args.duration else min(DEFAULT_DURATION, sc.duration)
+    if not (math.isfinite(duration) and duration > 0.0):
+        raise CompareError(f'--duration: must be > 0 s, got {args.duration}')
+    bag_dir = os.path.join(args.out, 'bags')
+    os.makedirs(bag_dir, exist_ok=True)
+    plan = [(rate, law) for rate in rates for law in laws]
+    bags, labels, groups = [], [], {}
+    for i, (rate, law) in enumerate(plan):
+        label = f'{law.label}_{rate:.0f}hz'
+        bag = os.path.join(bag_dir, _stem(f'{sc.name}_{label}'))
+        if os.path.exists(bag):
+            shutil.rmtree(bag)
+        cb = None if progress is None or args.quiet else progress(label)
+        steps, wall = runner(sc, law, 1.0 / rate, duration, bag, cb)
+        print(f'[{i + 1}/{len(plan)}] {label}: {steps} steps in {wall:.1f} s '
+              f'({steps / max(wall, 1e-9):.0f} steps/s) -> {bag}', flush=True)
+        groups.setdefault(f'{rate:.0f}hz', (f'{rate:.0f} Hz', []))[1].append(i)
+        bags.append(bag)
+        labels.append(label)
+    t_runs = time.perf_counter() - t_start
+    recs = [load_recording(b, label=lab) for b, lab in zip(bags, labels)]
+    notes = [f'`auv-nn compare --scenario {args.scenario} --rates {args.rates} --duration '
+             f'{duration:g} --laws {args.laws}`: scenario {sc.name} (vehicle {sc.vehicle}), '
+             f'{duration:g} s per run over the ROS 2 lock-step loop, one bag per run in '
+             f'`bags/`.',
+             '', 'Laws: ' + '; '.join(f'{law.label} = {law.kind}' + (
+                 ' with ' + ', '.join(f'{k}={v}' for k, v in law.overrides.items())
+                 if law.overrides else '') for law in laws) + '.',
+             '', 'smc needs a control period of 1 ms or less (DESIGN.md section 2, deviation '
+             '5): at 100 Hz it chatters (see its chattering index).  lpnn_freeze differs from '
+             'lpnn only while a wrench limit is hit (sat % > 0).']
+    rows = write_report(recs, args.out, np.asarray(sc.controller.m_rb),
+                        title=f'Controller comparison: scenario {sc.name}',
+                        run_plots=bool(args.all_plots), compare_groups=groups, notes=notes)
+    print(format_kpi_table(rows))
+    print(f'wrote {os.path.join(args.out, "report.md")} ({len(plan)} runs; runs '
+          f'{t_runs:.0f} s, total {time.perf_counter() - t_start:.0f} s)')
+    return 0
+
+
+def add_arguments(parser) -> None:
+    """
+    Add the options of ``auv-nn compare`` to a parser.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The ``compare`` sub-parser.
+
+    """
+    parser.add_argument('--scenario', default='paper', help='shipped name or path')
+    parser.add_argument('--rates', default=DEFAULT_RATES,
+                        help=f'control rates, Hz (default {DEFAULT_RATES})')
+    parser.add_argument('--duration', type=float,
+                        help=f'simulated seconds per run (default: the scenario duration, at '
+                        f'most {DEFAULT_DURATION:g})')
+    parser.add_argument('--laws', default=DEFAULT_LAWS,
+                        help=f'laws, comma-separated (default {DEFAULT_LAWS}); '
+                        'base/param=value/... adds a variant, e.g. lpnn/adaptation.gamma=2')
+    parser.add_argument('--out', default='out/compare', help='report directory')
+    parser.add_argument('--all-plots', action='store_true',
+                        help='also write the per-run plots (tracking, errors, wrench, weights)')
+    parser.add_argument('--quiet', action='store_true', help='no progress bars')

@@ -1,0 +1,148 @@
+# Copyright 2026 The auv_nn_control Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+``auv-nn compare``: run each law through the ROS 2 lock-step loop and compare the bags.
+
+The law table, the run plan and the report are `auv_nn_control.compare`; this module adds the
+runner, one `auv_nn_control.ros.demo.LockstepRun` with a recorder per law.  The recorder is
+given the controller telemetry topics and their types up front, so it subscribes before the
+first step and the bag holds every step of every topic.
+"""
+
+from typing import Callable, Optional, Tuple
+
+from auv_nn_control.analysis import TOPIC_TYPES
+from auv_nn_control.compare import add_arguments, Law, run_compare
+from auv_nn_control.ros.demo import LockstepRun, node_parameters
+from auv_nn_control.scenario import load_scenario, Scenario
+
+__all__ = ['RECORDED_TOPICS', 'recorder_parameters', 'run_law', 'register_cli']
+
+#: Topics each run records: the analysis topics plus /clock and /diagnostics.
+RECORDED_TOPICS = tuple(TOPIC_TYPES) + ('/clock', '/diagnostics')
+
+
+def recorder_parameters() -> dict:
+    """
+    Return the recorder parameters that subscribe every recorded topic from the start.
+
+    Returns
+    -------
+    dict
+        ``topics`` and ``topic_types`` values of the recorder node.
+
+    """
+    return {'topics': list(RECORDED_TOPICS),
+            'topic_types': [f'{name}={msgtype}' for name, msgtype in TOPIC_TYPES.items()]}
+
+
+def run_law(sc: Scenario, law: Law, dt: float, duration: float, bag: str,
+            progress: Optional[Callable[[float], None]] = None, executor: str = 'events',
+            timeout: float = 3600.0) -> Tuple[int, float]:
+    """
+    Run one law over the lock-step loop into a bag.
+
+    Parameters
+    ----------
+    sc : Scenario
+        The scenario.
+    law : Law
+        Law and controller parameter overrides.
+    dt : float
+        Control period, s.
+    duration : float
+        Simulated time, s.
+    bag : str
+        Bag directory to create.
+    progress : callable, optional
+        Called with the completed fraction.
+    executor : str
+        ``events`` or ``single``.
+    timeout : float
+        Wall-time limit, s.
+
+    Returns
+    -------
+    steps : int
+        Steps run.
+    wall : float
+        Wall time of the loop, s.
+
+    Raises
+    ------
+    RuntimeError
+        The loop did not finish within ``timeout``.
+
+    """
+    run = LockstepRun(sc, kind=law.kind, dt=dt, duration=duration, bag=bag, executor=executor,
+                      extra={'controller': dict(law.overrides),
+                             'recorder': recorder_parameters()})
+    try:
+        if not run.spin(timeout=timeout, progress=progress):
+            raise RuntimeError(f'{law.label}: lock-step run did not finish within {timeout:g} s '
+                               f'(step {run.plant.k} of {run.plant.n_steps})')
+        # Deliver the telemetry of the last step to the recorder before the bag is closed.
+        n = run.plant.k
+        for _ in range(100):
+            counts = run.recorder.counts
+            if all(counts.get(run.recorder.resolve_topic_name(t), 0) >= n
+                   for t in TOPIC_TYPES if t != 'trajectory'):
+                break
+            run.executor.spin_once(timeout_sec=0.01)
+        steps, wall = run.plant.k, run.wall_time
+    finally:
+        run.close()
+    return steps, wall
+
+
+def cmd_compare(args) -> int:
+    """
+    Run ``auv-nn compare``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed options (see `auv_nn_control.compare.add_arguments`).
+
+    Returns
+    -------
+    int
+        Exit status.
+
+    """
+    from auv_nn_control.cli import _progress
+
+    def runner(sc, law, dt, duration, bag, progress):
+        return run_law(sc, law, dt, duration, bag, progress, executor=args.executor)
+
+    defaults = node_parameters(load_scenario(args.scenario))['controller']
+    return run_compare(args, runner, defaults=defaults, progress=_progress)
+
+
+def register_cli(sub) -> None:
+    """
+    Add the ``compare`` sub-command to ``auv-nn``.
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        The sub-parsers of ``auv-nn``.
+
+    """
+    c = sub.add_parser('compare', help='run pd, smc, lpnn and variants over the ROS 2 loop '
+                       'and compare them')
+    add_arguments(c)
+    c.add_argument('--executor', choices=('events', 'single'), default='events')
+    c.set_defaults(func=cmd_compare)
