@@ -117,6 +117,9 @@ class ControllerConfig:
         [1000.0, 0.0, 0.0, 0.0, 500.0, 500.0]))
     adaptation: AdaptationConfig = field(default_factory=AdaptationConfig)
     dt_max: float = 0.5
+    depth_kp: float = 0.0
+    depth_kd: float = 0.0
+    pitch_max: float = 0.35
 
     def __post_init__(self):
         if self.kind not in CONTROLLER_KINDS:
@@ -136,6 +139,18 @@ class ControllerConfig:
             raise ControllerError('adaptation: must be an AdaptationConfig')
         if not (self.dt_max > 0.0 and math.isfinite(self.dt_max)):
             raise ControllerError(f'dt_max: must be finite and > 0, got {self.dt_max}')
+        for name in ('depth_kp', 'depth_kd'):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v >= 0.0):
+                raise ControllerError(f'{name}: must be finite and >= 0, got {v}')
+        if not (0.0 < self.pitch_max < 1.5):
+            raise ControllerError(
+                f'pitch_max: must be in (0, 1.5) rad, got {self.pitch_max}')
+
+    @property
+    def depth_by_pitch(self) -> bool:
+        """Return True when the depth-by-pitch outer loop is on (a depth gain is > 0)."""
+        return self.depth_kp > 0.0 or self.depth_kd > 0.0
 
     def with_changes(self, **changes) -> 'ControllerConfig':
         """Return a validated copy with fields changed."""
@@ -313,6 +328,7 @@ class Controller:
         self._mask = tuple(c.actuation_mask.tolist())
         self._tau_max = tuple(c.tau_max.tolist())
         self._dt_max = float(c.dt_max)
+        self._dbp = (c.depth_kp, c.depth_kd, c.pitch_max) if c.depth_by_pitch else None
 
     def configure(self, config: ControllerConfig) -> None:
         """Replace the gains; state (weights) is kept.  Takes effect at the next step."""
@@ -365,6 +381,14 @@ class Controller:
         q_dot, q_ddot = _earth(f, _floats(nu), _floats(nu_dot))
         q_dot_d, q_ddot_d = _earth(_frame(eta_d_l[3], eta_d_l[4], eta_d_l[5]),
                                    _floats(nu_d), _floats(nu_dot_d))
+        if self._dbp is not None:
+            # Depth by pitch: an underactuated vehicle reaches depth by pitching while it
+            # moves forward.  NED z points down, so a vehicle too deep (e_z > 0) pitches up.
+            kp, kd, lim = self._dbp
+            theta_d = kp * (eta_l[2] - eta_d_l[2]) + kd * (q_dot[2] - q_dot_d[2])
+            eta_d_l[4] = lim if theta_d > lim else (-lim if theta_d < -lim else theta_d)
+            q_dot_d[4] = 0.0
+            q_ddot_d[4] = 0.0
         e, s, u_ff, u_pd = [], [], [], []
         for i in range(6):
             ei = eta_l[i] - eta_d_l[i]

@@ -22,7 +22,8 @@ Layout (``config/scenarios/paper.yaml`` is the reference)::
     trajectory: {type: paper | hold | waypoints | helix, ...}
     controller: {kind, mass, inertia, lam, k_pd, k_rb, boundary, actuation_mask, tau_max,
                  dt_max, adaptation: {law, alpha, gamma, w_max, dead_zone,
-                 freeze_on_saturation, method}}
+                 freeze_on_saturation, method},
+                 depth_by_pitch: {kp (rad/m), kd (rad s/m), pitch_max (rad)}}
 
 Every error names the file and the key.  This module only parses; it builds the controller
 config and the trajectory, never the plant's model.
@@ -206,10 +207,20 @@ def controller_config_from_dict(c: Mapping, where: str) -> ControllerConfig:
     vecs = {name: _vec(root, k + name, where, getattr(d, name))
             for name in ('lam', 'k_pd', 'k_rb', 'boundary', 'actuation_mask', 'tau_max')}
     dt_max = _num(root, k + 'dt_max', where, d.dt_max, positive=True)
+    dbp = c.get('depth_by_pitch') or {}
+    if not isinstance(dbp, Mapping) or set(dbp) - {'kp', 'kd', 'pitch_max'}:
+        raise ScenarioError(f"{where}: key 'controller.depth_by_pitch': must be a mapping with "
+                            'kp, kd and pitch_max')
+    depth = {
+        'depth_kp': _num(root, k + 'depth_by_pitch.kp', where, 0.0),
+        'depth_kd': _num(root, k + 'depth_by_pitch.kd', where, 0.0),
+        'pitch_max': _num(root, k + 'depth_by_pitch.pitch_max', where, d.pitch_max,
+                          positive=True),
+    }
     try:
         return ControllerConfig(kind=c.get('kind', d.kind),
                                 m_rb=np.concatenate(([m, m, m], inertia)),
-                                adaptation=adaptation, dt_max=dt_max, **vecs)
+                                adaptation=adaptation, dt_max=dt_max, **vecs, **depth)
     except ControllerError as exc:
         raise ScenarioError(f'{where}: key {k}{exc}') from exc
 

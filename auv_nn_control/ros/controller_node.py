@@ -99,6 +99,12 @@ CONTROLLER_PARAMS = [
               'bool'),
     ParamSpec('adaptation.method', _A.method, 'exact (zero-order hold) or euler', 'string',
               choices=('exact', 'euler')),
+    ParamSpec('depth.kp', 0.0, 'depth-by-pitch outer loop: desired pitch per metre of depth '
+              'error (0 with depth.kd = 0: off)', low=0.0, high=100.0, unit='rad/m'),
+    ParamSpec('depth.kd', 0.0, 'depth-by-pitch: desired pitch per m/s of depth-rate error',
+              low=0.0, high=100.0, unit='rad s/m'),
+    ParamSpec('depth.pitch_max', _D.pitch_max, 'depth-by-pitch: limit of the desired pitch',
+              low=0.0, low_open=True, high=1.5, unit='rad'),
     ParamSpec('mode', 'lockstep', 'lockstep: compute once odom, accel and trajectory of one '
               'stamp are in; realtime: compute on each odom/accel pair with the latest '
               'trajectory', 'string', choices=('lockstep', 'realtime'), read_only=True),
@@ -142,7 +148,8 @@ def config_from_params(v: Dict[str, Any]) -> ControllerConfig:
         kind=v['controller'], m_rb=np.array([m, m, m] + list(v['inertia'])),
         lam=np.array(v['lam']), k_pd=np.array(v['k_pd']), k_rb=np.array(v['k_rb']),
         boundary=np.array(v['boundary']), actuation_mask=np.array(v['actuation_mask']),
-        tau_max=np.array(v['tau_max']), adaptation=adaptation, dt_max=v['dt_max'])
+        tau_max=np.array(v['tau_max']), adaptation=adaptation, dt_max=v['dt_max'],
+        depth_kp=v['depth.kp'], depth_kd=v['depth.kd'], pitch_max=v['depth.pitch_max'])
 
 
 def params_from_config(c: ControllerConfig) -> Dict[str, Any]:
@@ -162,6 +169,8 @@ def params_from_config(c: ControllerConfig) -> Dict[str, Any]:
         'adaptation.dead_zone': float(a.dead_zone),
         'adaptation.freeze_on_saturation': bool(a.freeze_on_saturation),
         'adaptation.method': a.method,
+        'depth.kp': float(c.depth_kp), 'depth.kd': float(c.depth_kd),
+        'depth.pitch_max': float(c.pitch_max),
     }
 
 

@@ -35,6 +35,9 @@ controller:
     adaptation.dead_zone: 0.0
     adaptation.freeze_on_saturation: false
     adaptation.method: exact
+    depth.kp: 0.0
+    depth.kd: 0.0
+    depth.pitch_max: 0.35
     mode: lockstep
     vehicle_name: remus100_prestero
 trajectory:

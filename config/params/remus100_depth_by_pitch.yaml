@@ -1,0 +1,46 @@
+# ROS 2 params file for scenario 'remus100_depth_by_pitch'.
+# Written by: auv-nn params --scenario remus100_depth_by_pitch
+# Use: ros2 run auv_nn_control <node> --ros-args --params-file <this file>
+plant:
+  ros__parameters:
+    vehicle: remus100_prestero
+    eta0: [0.0, 0.0, 2.0, 0.0, 0.0, 0.0]
+    nu0: [2.5, 0.0, 0.0, 0.0, 0.0, 0.0]
+    rate: 1000.0
+    substeps: 1
+    mode: lockstep
+    duration: 60.0
+    current: [0.0, 0.0, 0.0]
+    current_sigma: 0.0
+    current_time_constant: 30.0
+    current_seed: 0
+    wait_for_subscribers: 1
+    wait_for_clock_subscribers: 1
+controller:
+  ros__parameters:
+    controller: lpnn
+    mass: 30.48
+    inertia: [0.177, 3.45, 3.45]
+    lam: [0.5, 0.5, 0.5, 1.0, 1.0, 1.0]
+    k_pd: [200.0, 0.0, 0.0, 0.0, 300.0, 300.0]
+    k_rb: [600.0, 0.0, 0.0, 0.0, 50.0, 50.0]
+    boundary: [0.01, 0.0, 0.0, 0.0, 0.005, 0.005]
+    actuation_mask: [1.0, 0.0, 0.0, 0.0, 1.0, 1.0]
+    tau_max: [1000.0, 0.0, 0.0, 0.0, 500.0, 500.0]
+    dt_max: 0.5
+    adaptation.law: sigma
+    adaptation.alpha: 0.05
+    adaptation.gamma: 1.0
+    adaptation.w_max: 0.0
+    adaptation.dead_zone: 0.0
+    adaptation.freeze_on_saturation: false
+    adaptation.method: exact
+    depth.kp: 0.5
+    depth.kd: 0.5
+    depth.pitch_max: 0.3
+    mode: lockstep
+    vehicle_name: remus100_prestero
+trajectory:
+  ros__parameters: {scenario: remus100_depth_by_pitch, mode: lockstep}
+recorder:
+  ros__parameters: {bag_path: bags/remus100_depth_by_pitch, stamp_source: header, use_sim_time: true}
