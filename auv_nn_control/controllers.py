@@ -50,10 +50,12 @@ import numpy as np
 __all__ = [
     'CONTROLLER_KINDS', 'ControlOutput', 'ControllerConfig', 'ControllerError', 'Controller',
     'PDController', 'SMCController', 'LPNNController', 'make_controller', 'desired_to_body',
-    'desired_to_earth',
+    'desired_to_earth', 'WATCHDOG_TIMEOUT',
 ]
 
 CONTROLLER_KINDS = ('lpnn', 'smc', 'pd')
+#: Seconds without a measurement after which the wrench is zeroed (the node's default).
+WATCHDOG_TIMEOUT = 0.5
 
 
 class ControllerError(ValueError):

@@ -32,10 +32,11 @@ from typing import Callable, Dict, Optional, Sequence, Union
 
 from auv_nn_control.batch import BatchController, BatchGains
 from auv_nn_control.controllers import (
-    Controller, ControllerConfig, desired_to_body, LPNNController, make_controller)
+    Controller, ControllerConfig, desired_to_body, LPNNController, make_controller,
+    WATCHDOG_TIMEOUT)
 from auv_nn_control.scenario import Scenario
 from auv_sim.batch import BatchPlant
-from auv_sim.disturbances import OceanCurrent
+from auv_sim.disturbances import OceanCurrent, parse_events
 from auv_sim.simulator import Plant
 from auv_sim.vehicle import load_vehicle, Vehicle
 import numpy as np
@@ -70,15 +71,17 @@ def build_plant(scenario: Scenario, vehicle=None) -> Plant:
     """Build the plant of a scenario (the vehicle can be given to perturb it)."""
     v = vehicle if vehicle is not None else load_vehicle(scenario.vehicle)
     c = scenario.current
+    events = parse_events(scenario.extra.get('disturbances'),
+                          f'{scenario.path or scenario.name}: disturbances')
     return Plant(v, scenario.eta0, scenario.nu0,
                  current=OceanCurrent(c['v_c'], c['sigma'], c['time_constant'], c['seed']),
-                 substeps=scenario.substeps)
+                 substeps=scenario.substeps, events=events)
 
 
 def run(scenario: Scenario, kind: Optional[str] = None, dt: Optional[float] = None,
         duration: Optional[float] = None, controller: Optional[Controller] = None,
         plant: Optional[Plant] = None, progress: Optional[Callable[[float], None]] = None,
-        ) -> RunResult:
+        watchdog_timeout: float = WATCHDOG_TIMEOUT) -> RunResult:
     """
     Run a scenario in pure numpy.
 
@@ -96,6 +99,9 @@ def run(scenario: Scenario, kind: Optional[str] = None, dt: Optional[float] = No
         Pre-built objects (their state is used as is).
     progress : callable, optional
         Called with the completed fraction about every 2 % of the run.
+    watchdog_timeout : float
+        During a sensor dropout the last command is held until the last measurement is this
+        old (s), then the wrench is zero, as in the controller node.
 
     Returns
     -------
@@ -114,27 +120,50 @@ def run(scenario: Scenario, kind: Optional[str] = None, dt: Optional[float] = No
     out['t'] = np.arange(n) * dt
     out['saturated'] = np.zeros(n, dtype=bool)
     every = max(1, n // 50)
+    dropouts = plant.events and any(e.kind == 'sensor_dropout' for e in plant.events)
+    timeout = watchdog_timeout
+    last_meas_t = None
+    stale = False
+    held = np.zeros(6)
     t0 = time.perf_counter()
     for k in range(n):
         t = k * dt
         eta_d, q_dot_d, q_ddot_d = traj.sample(t)
-        nu_d, nu_dot_d = desired_to_body(eta_d, q_dot_d, q_ddot_d)
         eta, nu, nu_dot = plant.x[:6], plant.x[6:], plant.nu_dot
-        o = controller.update(dt if k else None, eta, nu, nu_dot, eta_d, nu_d, nu_dot_d)
         out['eta'][k] = eta
         out['nu'][k] = nu
         out['nu_dot'][k] = nu_dot
         out['eta_d'][k] = eta_d
         out['q_dot_d'][k] = q_dot_d
-        out['tau_cmd'][k] = o.tau_cmd
-        out['u_ff'][k] = o.u_ff
-        out['u_pd'][k] = o.u_pd
-        out['u_nn'][k] = o.u_nn
-        out['e'][k] = o.e
-        out['s'][k] = o.s
-        out['weight_norms'][k] = o.weight_norms
-        out['saturated'][k] = o.saturated
-        plant.step(o.tau, dt)
+        if dropouts and not plant.sensor_ok(t):
+            # No measurement: the actuators hold the last command until the watchdog, as the
+            # controller node does, finds the last odom older than its timeout.
+            if last_meas_t is not None and t - last_meas_t > timeout:
+                stale = True
+            tau = np.zeros(6) if stale else held
+            e = eta - eta_d
+            e[3:] = (e[3:] + np.pi) % (2.0 * np.pi) - np.pi
+            out['e'][k] = e
+            out['s'][k] = np.nan
+            out['tau_cmd'][k] = tau
+            out['weight_norms'][k] = controller.weight_norms
+        else:
+            nu_d, nu_dot_d = desired_to_body(eta_d, q_dot_d, q_ddot_d)
+            dt_c = None if (last_meas_t is None or stale) else t - last_meas_t
+            stale = False
+            o = controller.update(dt_c, eta, nu, nu_dot, eta_d, nu_d, nu_dot_d)
+            last_meas_t = t
+            tau = o.tau
+            out['tau_cmd'][k] = o.tau_cmd
+            out['u_ff'][k] = o.u_ff
+            out['u_pd'][k] = o.u_pd
+            out['u_nn'][k] = o.u_nn
+            out['e'][k] = o.e
+            out['s'][k] = o.s
+            out['weight_norms'][k] = o.weight_norms
+            out['saturated'][k] = o.saturated
+        held = tau
+        plant.step(tau, dt)
         out['tau'][k] = plant.tau_applied
         if progress is not None and (k + 1) % every == 0:
             progress((k + 1) / n)

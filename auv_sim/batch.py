@@ -559,17 +559,22 @@ class BatchPlant:
     eta0, nu0 : ndarray, shape (N, 6) or (6,)
         Initial poses (m, rad) and body velocities (m/s, rad/s).
     v_c : ndarray, shape (N, 3) or (3,), optional
-        Constant NED ocean current per vehicle, m/s.
+        NED ocean current per vehicle, m/s: constant, or changed step by step through the
+        ``v_c_next`` argument of `step_rows` (a Gauss-Markov current).
     substeps : int
         RK4 sub-steps per step.
     singular : str
         ``'raise'`` or ``'nan'``, see `BatchDynamics`.
+    effectiveness : ndarray, shape (N, 6) or (6,), optional
+        Actuator effectiveness per DOF (1 = nominal), applied after the limits and the mask
+        as in `auv_sim.simulator.Plant`.
 
     """
 
     def __init__(self, vehicles: Union[VehicleBatch, Sequence[Vehicle]],
                  eta0: ArrayLike = (0.0,) * 6, nu0: ArrayLike = (0.0,) * 6,
-                 v_c: Optional[np.ndarray] = None, substeps: int = 1, singular: str = 'raise'):
+                 v_c: Optional[np.ndarray] = None, substeps: int = 1, singular: str = 'raise',
+                 effectiveness: Optional[ArrayLike] = None):
         self.batch = (vehicles if isinstance(vehicles, VehicleBatch)
                       else VehicleBatch.from_vehicles(vehicles))
         self.n = n = len(self.batch)
@@ -581,6 +586,9 @@ class BatchPlant:
         self._nu0 = self._finite('nu0', _rows('nu0', nu0, n, 6, allow_none=False))
         vc = _rows('v_c', v_c, n, 3)
         self._vc = None if vc is None or not np.any(vc != 0.0) else self._finite('v_c', vc)
+        self._vc0 = self._vc
+        eff = _rows('effectiveness', effectiveness, n, 6)
+        self._eff = None if eff is None else self._finite('effectiveness', eff)
         self._tau_max = np.ascontiguousarray(self.batch.tau_max.T)
         self._mask = np.ascontiguousarray(self.batch.actuation_mask.T)
         self._G = self.dynamics.restoring_rows()
@@ -598,6 +606,7 @@ class BatchPlant:
     def reset(self) -> None:
         """Return every vehicle to its initial state at t = 0."""
         self.t = 0.0
+        self._vc = self._vc0
         xs = self._xs
         xs[0:6] = self._eta0
         xs[6:12] = self._nu0
@@ -624,18 +633,36 @@ class BatchPlant:
         """Return views ``(eta, nu, nu_dot)``, each (6, N), of the internal state (no copy)."""
         return self._xs[0:6], self._xs[6:12], self._nu_dot[6:12]
 
-    def step_rows(self, tau_cmd: np.ndarray, dt: float) -> None:
+    def step_rows(self, tau_cmd: np.ndarray, dt: float,
+                  v_c_next: Optional[np.ndarray] = None) -> None:
         """
         Advance by ``dt`` under commanded wrenches given component-major, ``(6, N)``.
 
-        The actuators clip to ``tau_max`` and apply the mask, as `auv_sim.simulator.Plant`.
+        The actuators clip to ``tau_max``, apply the mask and the effectiveness, as
+        `auv_sim.simulator.Plant`.
+
+        Parameters
+        ----------
+        tau_cmd : ndarray, shape (6, N)
+            Commanded body wrenches, N and N m.
+        dt : float
+            Step, s.
+        v_c_next : ndarray, shape (3, N), optional
+            NED current at ``t + dt`` (component-major, m/s): the acceleration at the new
+            state and the next step use it, as `auv_sim.simulator.Plant` does with a
+            Gauss-Markov current advanced after the step.  Held when omitted.
+
         """
         F = self._F
         np.clip(tau_cmd, -self._tau_max, self._tau_max, out=F)
         F *= self._mask
+        if self._eff is not None:
+            F *= self._eff
         dyn = self.dynamics
         dyn.step_rows(self._xs, F, self._G, self._vc, dt / self.substeps, self.substeps)
         self.t += dt
+        if v_c_next is not None:
+            self._vc = np.ascontiguousarray(v_c_next, dtype=float)
         dyn._eval(self._xs, self._nu_dot, F, self._G, self._vc)
 
     def step(self, tau_cmd: np.ndarray, dt: float) -> Tuple[np.ndarray, np.ndarray]:

@@ -23,7 +23,8 @@ from typing import Optional, Sequence
 
 import numpy as np
 
-__all__ = ['OceanCurrent', 'WrenchPulse', 'pulse_wrench']
+__all__ = ['OceanCurrent', 'WrenchPulse', 'pulse_wrench', 'Event', 'EventError', 'EVENT_KINDS',
+           'parse_events', 'dropout_active']
 
 
 class OceanCurrent:
@@ -93,3 +94,119 @@ def pulse_wrench(pulses: Sequence[WrenchPulse], t: float) -> Optional[np.ndarray
             w = np.asarray(p.wrench, dtype=float)
             out = w if out is None else out + w
     return out
+
+
+# --------------------------------------------------------------------------------------------
+# Scheduled disturbances and faults
+
+
+EVENT_KINDS = {
+    # kind: (required keys, optional keys)
+    'current_step': ({'t', 'v_c'}, set()),
+    'wrench_pulse': ({'t', 'duration', 'wrench'}, set()),
+    'actuator_loss': ({'t', 'effectiveness'}, set()),
+    'buoyancy_change': ({'t'}, {'delta_W', 'delta_B'}),
+    'sensor_dropout': ({'t', 'duration'}, set()),
+}
+
+
+class EventError(ValueError):
+    """An invalid disturbance or fault entry; the message names the file and entry."""
+
+
+@dataclass(frozen=True)
+class Event:
+    """
+    One scheduled disturbance or fault.
+
+    Attributes
+    ----------
+    kind : str
+        ``current_step`` (the constant NED current becomes ``v_c`` at ``t``),
+        ``wrench_pulse`` (body ``wrench`` during ``[t, t + duration)``), ``actuator_loss``
+        (per-DOF ``effectiveness`` from ``t`` on, 1 = nominal), ``buoyancy_change`` (W and B
+        change by ``delta_W`` and ``delta_B`` at ``t``: a payload drop) or ``sensor_dropout``
+        (no odometry or acceleration during ``[t, t + duration)``).
+    t, duration : float
+        s.
+    value : tuple
+        ``v_c``, ``wrench``, ``effectiveness`` or ``(delta_W, delta_B)``.
+
+    """
+
+    kind: str
+    t: float
+    duration: float = 0.0
+    value: tuple = ()
+
+
+def _floats(entry, key, n, where):
+    v = entry.get(key)
+    try:
+        arr = np.array(v, dtype=float)
+    except (TypeError, ValueError):
+        arr = np.zeros(0)
+    if arr.shape != (n,) or not np.all(np.isfinite(arr)):
+        raise EventError(f'{where}.{key}: must be {n} finite numbers, got {v!r}')
+    return tuple(arr.tolist())
+
+
+def parse_events(spec, where: str = 'disturbances') -> tuple:
+    """
+    Parse a ``disturbances`` list (as in a scenario file) into Events.
+
+    Parameters
+    ----------
+    spec : list of mappings or None
+        Entries ``{type: <kind>, t: ..., ...}``.
+    where : str
+        Names the file and key in error messages.
+
+    Returns
+    -------
+    tuple of Event
+
+    """
+    if spec is None:
+        return ()
+    if not isinstance(spec, (list, tuple)):
+        raise EventError(f'{where}: must be a list of entries')
+    events = []
+    for i, entry in enumerate(spec):
+        w = f'{where}[{i}]'
+        if not isinstance(entry, dict) or entry.get('type') not in EVENT_KINDS:
+            raise EventError(f'{w}.type: must be one of {sorted(EVENT_KINDS)}, got '
+                             f'{entry.get("type") if isinstance(entry, dict) else entry!r}')
+        kind = entry['type']
+        required, optional = EVENT_KINDS[kind]
+        keys = set(entry) - {'type'}
+        if required - keys:
+            raise EventError(f'{w}: missing {sorted(required - keys)}')
+        if keys - required - optional:
+            raise EventError(f'{w}.{sorted(keys - required - optional)[0]}: unknown key')
+        t = entry['t']
+        if isinstance(t, bool) or not isinstance(t, (int, float)) or not t >= 0.0:
+            raise EventError(f'{w}.t: must be a time >= 0, got {t!r}')
+        duration = entry.get('duration', 0.0)
+        if isinstance(duration, bool) or not isinstance(duration, (int, float)) \
+                or not duration >= 0.0:
+            raise EventError(f'{w}.duration: must be >= 0, got {duration!r}')
+        if kind == 'current_step':
+            value = _floats(entry, 'v_c', 3, w)
+        elif kind == 'wrench_pulse':
+            value = _floats(entry, 'wrench', 6, w)
+        elif kind == 'actuator_loss':
+            value = _floats(entry, 'effectiveness', 6, w)
+            if any(not 0.0 <= v <= 1.0 for v in value):
+                raise EventError(f'{w}.effectiveness: entries must be in [0, 1]')
+        elif kind == 'buoyancy_change':
+            value = tuple(float(entry.get(k, 0.0)) for k in ('delta_W', 'delta_B'))
+        else:
+            value = ()
+        events.append(Event(kind, float(t), float(duration), value))
+    return tuple(sorted(events, key=lambda e: e.t))
+
+
+def dropout_active(events, t: float) -> bool:
+    """Return True when a sensor dropout covers time ``t``."""
+    return any(e.kind == 'sensor_dropout' and e.t <= t < e.t + e.duration for e in events)

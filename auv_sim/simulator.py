@@ -24,7 +24,8 @@ accelerometer would report just before the next command.
 import math
 from typing import Optional, Sequence
 
-from auv_sim.disturbances import OceanCurrent, pulse_wrench, WrenchPulse
+from auv_sim.disturbances import (
+    dropout_active, Event, OceanCurrent, pulse_wrench, WrenchPulse)
 from auv_sim.fast_dynamics import FastDynamics
 from auv_sim.integrators import rk4_step
 from auv_sim.vehicle import dynamics, Vehicle
@@ -66,7 +67,8 @@ class Plant:
     def __init__(self, vehicle: Vehicle, eta0: Sequence[float] = (0.0,) * 6,
                  nu0: Sequence[float] = (0.0,) * 6, current: Optional[OceanCurrent] = None,
                  pulses: Sequence[WrenchPulse] = (), substeps: int = 1,
-                 effectiveness: Optional[Sequence[float]] = None, reference: bool = False):
+                 effectiveness: Optional[Sequence[float]] = None, reference: bool = False,
+                 events: Sequence[Event] = ()):
         self.params = {'vehicle': vehicle}
         self.reference = bool(reference)
         self.vehicle = vehicle
@@ -74,9 +76,15 @@ class Plant:
         if self.substeps < 1:
             raise PlantError(f'Plant: substeps must be >= 1, got {substeps}')
         self.current = current or OceanCurrent()
-        self.pulses = tuple(pulses)
-        self.effectiveness = (np.ones(6) if effectiveness is None
-                              else np.asarray(effectiveness, dtype=float))
+        self.events = tuple(events)
+        self.pulses = tuple(pulses) + tuple(
+            WrenchPulse(e.t, e.duration, e.value) for e in self.events
+            if e.kind == 'wrench_pulse')
+        self._effectiveness0 = (np.ones(6) if effectiveness is None
+                                else np.asarray(effectiveness, dtype=float))
+        self._current0 = self.current.mean.copy()
+        self._steps = [e for e in self.events
+                       if e.kind in ('current_step', 'actuator_loss', 'buoyancy_change')]
         self._eta0 = self._vec('eta0', eta0)
         self._nu0 = self._vec('nu0', nu0)
         self.reset()
@@ -104,7 +112,12 @@ class Plant:
         return arr
 
     def reset(self) -> None:
-        """Return to the initial state at t = 0."""
+        """Return to the initial state at t = 0 (scheduled events pending again)."""
+        self.effectiveness = self._effectiveness0.copy()
+        self.current.mean = self._current0.copy()
+        self.params.pop('W', None)
+        self.params.pop('B', None)
+        self._pending = list(self._steps)
         self.t = 0.0
         self.x = np.concatenate((self._eta0, self._nu0))
         self.tau_applied = np.zeros(6)
@@ -129,6 +142,23 @@ class Plant:
             t, m = tau_cmd[i], lim[i]
             out.append((m if t > m else (-m if t < -m else t)) * mask[i] * eff[i])
         return out
+
+    def _apply_events(self) -> None:
+        """Apply the scheduled step changes that are due at the present time."""
+        while self._pending and self._pending[0].t <= self.t + 1e-12:
+            e = self._pending.pop(0)
+            if e.kind == 'current_step':
+                self.current.mean = np.array(e.value)
+            elif e.kind == 'actuator_loss':
+                self.effectiveness = np.array(e.value)
+            else:
+                v = self.vehicle
+                self.params['W'] = self.params.get('W', v.W) + e.value[0]
+                self.params['B'] = self.params.get('B', v.B) + e.value[1]
+
+    def sensor_ok(self, t: Optional[float] = None) -> bool:
+        """Return False while a scheduled sensor dropout covers time ``t`` (default: now)."""
+        return not dropout_active(self.events, self.t if t is None else t)
 
     def apply_actuators(self, tau_cmd: np.ndarray) -> np.ndarray:
         """Return the wrench the actuators deliver for a command: mask, limits, effectiveness."""
@@ -182,6 +212,8 @@ class Plant:
             raise PlantError(f'Plant.step: tau must be finite, got {tau_list}')
         if not (dt > 0.0 and math.isfinite(dt)):
             raise PlantError(f'Plant.step: dt must be finite and > 0, got {dt}')
+        if self._pending and self._pending[0].t <= self.t + 1e-12:
+            self._apply_events()
         applied = self._actuate(tau_list)
         self.tau_applied = np.array(applied)
         self._update_params(self.t)

@@ -40,23 +40,25 @@ dt > ``dt_max`` computes the wrench but skips adaptation.  No NaN reaches a wren
 """
 
 import math
+import time
 from typing import Any, Dict, Optional
 
 from auv_nn_control.adaptation import AdaptationConfig
 from auv_nn_control.controllers import (
-    ControllerConfig, LPNNController, make_controller)
+    ControllerConfig, LPNNController, make_controller, WATCHDOG_TIMEOUT)
 from auv_nn_control.weights import load_weights, save_weights
 from auv_sim.ros.common import Diagnostics, ERROR, LOOP_QOS, OK, run_node, WARN
 from auv_sim.ros.conversions import (
     accel_to_array, MessageError, ns_to_sec, odom_to_arrays, stamp_to_ns, trajectory_to_arrays)
 from auv_sim.ros.loopcodecs import (
-    accel_codec, array_codec, decode_odom, decode_trajectory, decode_vec6, odom_codec,
+    accel_codec, array_codec, clock_codec, decode_odom, decode_trajectory, decode_vec6, odom_codec,
     trajectory_codec, twist_codec, wrench_codec)
 from auv_sim.ros.parameters import declare_all, ParamSpec
 from geometry_msgs.msg import AccelStamped, TwistStamped, WrenchStamped
 from nav_msgs.msg import Odometry
 import numpy as np
 from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import SetBool, Trigger
 from trajectory_msgs.msg import MultiDOFJointTrajectory
@@ -108,8 +110,13 @@ CONTROLLER_PARAMS = [
     ParamSpec('mode', 'lockstep', 'lockstep: compute once odom, accel and trajectory of one '
               'stamp are in; realtime: compute on each odom/accel pair with the latest '
               'trajectory', 'string', choices=('lockstep', 'realtime'), read_only=True),
-    ParamSpec('watchdog_timeout', 0.5, 'zero wrench when no odom arrives for this long '
-              '(wall clock)', low=0.0, low_open=True, high=3600.0, unit='s'),
+    ParamSpec('watchdog_timeout', WATCHDOG_TIMEOUT, 'zero wrench when no odom arrives for '
+              'this long (wall clock; in lock-step also simulated time across /clock ticks)',
+              low=0.0, low_open=True, high=3600.0, unit='s'),
+    ParamSpec('dropout_grace', 0.02, 'lock-step: a /clock tick whose odom has not come after '
+              'this wall time is a sensor dropout, answered with the held (or, past '
+              'watchdog_timeout, zero) wrench', low=0.0, low_open=True, high=1.0,
+              read_only=True, unit='s'),
     ParamSpec('input_limit', 1e5, 'inputs with any |value| above this are rejected as '
               'implausible (m, rad, m/s, rad/s, m/s^2)', low=0.0, low_open=True, high=1e12),
     ParamSpec('telemetry', True, 'publish telemetry under controller/', 'bool'),
@@ -198,8 +205,8 @@ class ControllerNode(Node):
         self.body_frame = self.p['body_frame']
         self.counts = dict.fromkeys((
             'steps', 'rejected_nonfinite', 'rejected_frame', 'rejected_out_of_order',
-            'rejected_implausible', 'skipped_adaptation', 'watchdog_trips', 'saturated_steps'),
-            0)
+            'rejected_implausible', 'skipped_adaptation', 'watchdog_trips', 'saturated_steps',
+            'dropout_answers'), 0)
         self._odom = self._accel = self._traj = None   # (t_ns, arrays...)
         self._last_t_ns: Optional[int] = None
         self._last_odom_wall = None
@@ -231,6 +238,12 @@ class ControllerNode(Node):
         self.create_subscription(AccelStamped, 'accel', self._on_accel_raw, LOOP_QOS, raw=True)
         self.create_subscription(MultiDOFJointTrajectory, 'trajectory', self._on_traj_raw,
                                  LOOP_QOS, raw=True)
+        self._tick = None
+        if self.lockstep:
+            # Lock-step sensor dropouts: /clock ticks without odom (see _check_tick).
+            self._c_clock = clock_codec()
+            self.create_subscription(Clock, '/clock', self._on_clock_raw, LOOP_QOS, raw=True)
+            self.create_timer(self.p['dropout_grace'] / 4.0, self._check_tick)
         self.create_service(Trigger, '~/reset_weights', self._srv_reset)
         self.create_service(Trigger, '~/save_weights', self._srv_save)
         self.create_service(Trigger, '~/load_weights', self._srv_load)
@@ -403,6 +416,44 @@ class ControllerNode(Node):
         weights = [ns_to_sec(t_ns)] + out.weight_norms.tolist()
         weights += [float(out.saturated), float(out.adapted)]
         tele['weights'].publish(self._c_weights.encode(None, weights))
+
+    # -- lock-step dropouts -------------------------------------------------------------
+
+    def _on_clock_raw(self, data: bytes) -> None:
+        r = self._c_clock.decode(data)
+        t_ns = r[0] if r is not None else stamp_to_ns(self._c_clock.deserialize(data).clock)
+        if self._last_t_ns is not None and t_ns > self._last_t_ns:
+            self._tick = (t_ns, time.monotonic())
+            # The loop is alive: missing odom is a dropout, judged in simulated time here, not
+            # by the wall-clock watchdog.
+            self._last_odom_wall = self.get_clock().now()
+
+    def _check_tick(self) -> None:
+        """Answer a /clock tick whose odom has not come within ``dropout_grace``."""
+        tick = self._tick
+        if tick is None:
+            return
+        t_ns, seen = tick
+        if self._last_t_ns is not None and self._last_t_ns >= t_ns:
+            self._tick = None       # the odom came and was answered
+            return
+        if time.monotonic() - seen < self.p['dropout_grace']:
+            return
+        self._tick = None
+        # The sensors are out: the plant waits for a wrench of this tick.  Hold the last
+        # command until the last odom is older than watchdog_timeout in simulated time, then
+        # send zero, as the wall-clock watchdog does.
+        age = (t_ns - self._last_t_ns) * 1e-9
+        if age > self.p['watchdog_timeout'] and not self.stale:
+            self.stale = True
+            self.counts['watchdog_trips'] += 1
+            self.get_logger().error(
+                f'no odom for {age:.3f} s of simulated time: zero wrench, adaptation frozen')
+        self.counts['dropout_answers'] += 1
+        tau = np.zeros(6)
+        if not self.stale and self.last_output is not None:
+            tau = self.last_output.tau
+        self.pub_wrench.publish(self._c_wrench_body.encode(t_ns, tau))
 
     # -- watchdog -----------------------------------------------------------------------
 

@@ -57,8 +57,10 @@ def node_parameters(sc: Scenario, kind: Optional[str] = None, dt: Optional[float
     controller = params_from_config(cfg)
     controller.update({'mode': 'lockstep', 'vehicle_name': sc.vehicle})
     shipped = sc.path and os.path.dirname(os.path.abspath(sc.path)) == scenario_dir()
-    trajectory = {'scenario': sc.name if shipped or not sc.path else sc.path,
-                  'mode': 'lockstep'}
+    ref = sc.name if shipped or not sc.path else sc.path
+    trajectory = {'scenario': ref, 'mode': 'lockstep'}
+    if sc.extra.get('disturbances'):
+        plant['disturbances'] = ref
     return {'plant': plant, 'controller': controller, 'trajectory': trajectory}
 
 
@@ -160,6 +162,10 @@ class LockstepRun:
             if progress is not None:
                 progress(self.plant.k / n)
         self.wall_time = time.perf_counter() - t0
+        # Let the last step's wrench and telemetry reach the recorder.
+        end = time.perf_counter() + 0.2
+        while time.perf_counter() < end:
+            self.executor.spin_once(timeout_sec=0.01)
         return self.plant.done
 
     def close(self) -> None:

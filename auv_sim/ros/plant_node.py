@@ -26,16 +26,17 @@ seconds of wall time with a warning (the last wrench is held).  Real-time mode: 
 a wall-clock timer with the latest wrench.
 """
 
+import os
 from typing import Optional
 
-from auv_sim.disturbances import OceanCurrent
+from auv_sim.disturbances import OceanCurrent, parse_events
 from auv_sim.ros.common import Diagnostics, ERROR, LOOP_QOS, OK, run_node, WARN
 from auv_sim.ros.conversions import MessageError, ns_to_sec, stamp_to_ns, wrench_to_array
 from auv_sim.ros.loopcodecs import (
     accel_codec, clock_codec, decode_vec6, encode_odom, odom_codec, wrench_codec)
 from auv_sim.ros.parameters import declare_all, ParamSpec
 from auv_sim.simulator import Plant, PlantError
-from auv_sim.vehicle import load_vehicle
+from auv_sim.vehicle import load_vehicle, read_yaml, vehicle_dir
 from geometry_msgs.msg import AccelStamped, WrenchStamped
 from nav_msgs.msg import Odometry
 import numpy as np
@@ -82,6 +83,11 @@ PLANT_PARAMS = [
               low_open=True, read_only=True, unit='s'),
     ParamSpec('current_seed', 0, 'seed of the current process', 'int', low=0, high=2**31 - 1,
               read_only=True),
+    ParamSpec('disturbances', '', 'file with a "disturbances:" list of scheduled faults (a '
+              'scenario name or path); empty for none', 'string', read_only=True),
+    ParamSpec('dropout_wait', 0.2, 'lock-step, during a sensor dropout: wall time to wait '
+              'for a wrench before holding the last one', low=0.0, low_open=True, high=10.0,
+              unit='s'),
     ParamSpec('noise_std', [0.0] * 4, 'sensor noise std: position, attitude, body velocity '
               '(linear and angular), body acceleration', 'double_array', 4, low=0.0,
               high=100.0, read_only=True, unit='m, rad, m/s | rad/s, m/s^2 | rad/s^2'),
@@ -90,6 +96,18 @@ PLANT_PARAMS = [
     ParamSpec('world_frame', 'map_ned', 'world frame id (NED)', 'string', read_only=True),
     ParamSpec('body_frame', 'base_link_frd', 'body frame id (FRD)', 'string', read_only=True),
 ]
+
+
+def _load_events(name: str):
+    """Read the scheduled disturbances of a scenario name or file ('' for none)."""
+    if not name:
+        return ()
+    path = name
+    if not os.path.isfile(path):
+        path = os.path.join(os.path.dirname(vehicle_dir()), 'scenarios', name + '.yaml')
+        if not os.path.isfile(path):
+            raise ValueError(f'disturbances: {name!r} is neither a file nor a shipped scenario')
+    return parse_events(read_yaml(path).get('disturbances'), f'{path}: disturbances')
 
 
 class PlantNode(Node):
@@ -113,10 +131,11 @@ class PlantNode(Node):
             vehicle = load_vehicle(p['vehicle'])
             current = OceanCurrent(p['current'], p['current_sigma'],
                                    p['current_time_constant'], p['current_seed'])
+            events = _load_events(p['disturbances'])
             self.plant = Plant(vehicle, p['eta0'], p['nu0'], current=current,
-                               substeps=p['substeps'])
+                               substeps=p['substeps'], events=events)
         except (ValueError, PlantError) as exc:
-            raise ValueError(f'parameter vehicle / initial state: {exc}') from exc
+            raise ValueError(f'parameter vehicle / initial state / disturbances: {exc}') from exc
         self.add_post_set_parameters_callback(self._post_set)
         self.dt_ns = int(round(1e9 / p['rate']))
         self.dt = self.dt_ns / 1e9
@@ -134,7 +153,8 @@ class PlantNode(Node):
         self.done = False
         self.done_future = Future()
         self.counts = {'wrench_ok': 0, 'rejected_nonfinite': 0, 'rejected_frame': 0,
-                       'rejected_stale': 0, 'timeouts': 0}
+                       'rejected_stale': 0, 'timeouts': 0, 'dropout_steps': 0}
+        self._in_dropout = False
         # Messages go out as CDR bytes from templates (see auv_sim.ros.rawcodec).
         self._odom_codec = odom_codec(self.frame, self.body_frame)
         self._accel_codec = accel_codec(self.body_frame)
@@ -150,7 +170,7 @@ class PlantNode(Node):
         if self.lockstep:
             self._start_timer = self.create_timer(0.02, self._try_start)
             self._timeout_timer = self.create_timer(
-                min(0.1, p['lockstep_timeout'] / 4), self._check_timeout)
+                min(0.1, p['lockstep_timeout'] / 4, p['dropout_wait']), self._check_timeout)
         else:
             self._timer = self.create_timer(self.dt, self._realtime_step)
             self.started = True
@@ -163,6 +183,8 @@ class PlantNode(Node):
                 self.plant.substeps = int(prm.value)
             if prm.name == 'lockstep_timeout':
                 self.p['lockstep_timeout'] = float(prm.value)
+            if prm.name == 'dropout_wait':
+                self.p['dropout_wait'] = float(prm.value)
 
     # -- publishing ---------------------------------------------------------------------
 
@@ -176,8 +198,10 @@ class PlantNode(Node):
             nu_dot = nu_dot + n[3] * r[12:]
         if self.pub_clock is not None:
             self.pub_clock.publish(self._clock_codec.encode(self.t_ns, ()))
-        self.pub_odom.publish(encode_odom(self._odom_codec, self.t_ns, eta, nu))
-        self.pub_accel.publish(self._accel_codec.encode(self.t_ns, nu_dot))
+        self._in_dropout = not self.plant.sensor_ok()
+        if not self._in_dropout:
+            self.pub_odom.publish(encode_odom(self._odom_codec, self.t_ns, eta, nu))
+            self.pub_accel.publish(self._accel_codec.encode(self.t_ns, nu_dot))
         self._last_publish = self.get_clock().now()
 
     def _advance(self) -> None:
@@ -219,6 +243,12 @@ class PlantNode(Node):
         if not self.started or self.done:
             return
         waited = (self.get_clock().now() - self._last_publish).nanoseconds * 1e-9
+        if self._in_dropout:
+            if waited > self.p['dropout_wait']:
+                # The sensors are out and no controller answered: hold the last command.
+                self.counts['dropout_steps'] += 1
+                self._advance()
+            return
         if waited > self.p['lockstep_timeout']:
             self.counts['timeouts'] += 1
             self.get_logger().warning(

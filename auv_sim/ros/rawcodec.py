@@ -48,6 +48,23 @@ def _sentinels(n: int) -> np.ndarray:
     return bits.view(np.float64)
 
 
+def _zero_padding(raw: bytes, msg_type) -> bytes:
+    """
+    Return the CDR bytes with zeroed alignment padding.
+
+    rclpy's serializer leaves padding bytes uninitialised, so two processes would publish the
+    same message with different bytes; the pure-Python rosbags serializer writes zeros.
+    """
+    from rosbags.typesys import get_typestore, Stores
+    store = get_typestore(Stores.ROS2_JAZZY if hasattr(Stores, 'ROS2_JAZZY')
+                          else Stores.LATEST)
+    name = f'{msg_type.__module__.split(".")[0]}/msg/{msg_type.__name__}'
+    out = store.serialize_cdr(store.deserialize_cdr(raw, name), name)
+    if len(out) != len(raw):
+        raise ValueError(f'{name}: CDR round trip changed the size')
+    return bytes(out)
+
+
 class RawCodec:
     """
     Encode and decode one message type whose layout is fixed by its frame ids.
@@ -80,7 +97,7 @@ class RawCodec:
         if stamp is not None:
             st = stamp(msg)
             st.sec, st.nanosec = _SEC_SENTINEL, _NSEC_SENTINEL
-        raw = serialize_message(msg)
+        raw = _zero_padding(serialize_message(msg), msg_type)
         if raw[:2] != b'\x00\x01':
             raise ValueError(f'{msg_type.__name__}: expected little-endian CDR')
         body = len(raw) - 4
