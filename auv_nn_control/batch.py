@@ -137,6 +137,9 @@ class BatchGains:
         kinds = {c.kind for c in cs}
         if len(kinds) != 1:
             raise ControllerError(f'kind: one batch runs one law, got {sorted(kinds)}')
+        if any(c.depth_by_pitch for c in cs):
+            raise ControllerError('depth_kp, depth_kd: the batched core has no depth-by-pitch '
+                                  'loop; run such configs with the single-vehicle code')
 
         def stack(name):
             return np.array([getattr(c, name) for c in cs], dtype=float)

@@ -55,3 +55,10 @@ def test_buoyant_remus_holds_depth():
     assert np.max(np.abs(a['e'][late, 2])) < 0.25
     drift = np.abs(b['e'][late, 2])
     assert drift[-1] > 0.5 and drift[-1] > drift[0] + 0.5   # still rising through z_d
+
+
+def test_batched_core_refuses_depth_by_pitch():
+    """The batched core has no outer loop and says so instead of ignoring the gains."""
+    from auv_nn_control.batch import BatchGains
+    with pytest.raises(ControllerError, match='depth'):
+        BatchGains.from_configs([ControllerConfig(depth_kp=0.5)])
