@@ -36,7 +36,8 @@ def config_files(sub: str) -> list:
     Parameters
     ----------
     sub : str
-        Name of the directory under ``config/`` (``vehicles``, ``scenarios`` or ``params``).
+        Name of the directory under ``config/`` (``vehicles``, ``scenarios``, ``params`` or
+        ``montecarlo``).
 
     Returns
     -------
@@ -56,7 +57,7 @@ setup(
         ('share/' + package_name, ['package.xml']),
     ] + [
         (os.path.join('share', package_name, 'config', sub), config_files(sub))
-        for sub in ('vehicles', 'scenarios', 'params')
+        for sub in ('vehicles', 'scenarios', 'params', 'montecarlo')
     ],
     install_requires=[
         'numpy',
