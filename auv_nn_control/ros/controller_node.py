@@ -370,15 +370,16 @@ class ControllerNode(Node):
         if self._last_t_ns is not None and t_ns <= self._last_t_ns:
             return
         limit = self.p['input_limit']
-        for name, arr in (('odom pose', o[1]), ('odom twist', o[2]), ('accel', a[1]),
-                          ('trajectory pose', d[1]), ('trajectory twist', d[2]),
-                          ('trajectory accel', d[3])):
-            if np.max(np.abs(arr)) > limit:
-                self._reject('rejected_implausible', f'{name} has |value| > input_limit '
-                             f'{limit:g}: {arr.tolist()}')
-                self._odom = None
-                return
-        self._step(t_ns, o[1], o[2], a[1], d[1], d[2], d[3])
+        inputs = (o[1], o[2], a[1], d[1], d[2], d[3])
+        if np.abs(np.concatenate(inputs)).max() > limit:
+            names = ('odom pose', 'odom twist', 'accel', 'trajectory pose', 'trajectory twist',
+                     'trajectory accel')
+            name, arr = next((n, x) for n, x in zip(names, inputs) if np.abs(x).max() > limit)
+            self._reject('rejected_implausible', f'{name} has |value| > input_limit '
+                         f'{limit:g}: {arr.tolist()}')
+            self._odom = None
+            return
+        self._step(t_ns, *inputs)
 
     def _step(self, t_ns, eta, nu, nu_dot, eta_d, nu_d, nu_dot_d) -> None:
         if self._pending is not None:

@@ -157,14 +157,15 @@ class LockstepRun:
         t0 = time.perf_counter()
         deadline = t0 + timeout
         n = max(1, self.plant.n_steps)
-        while not self.plant.done and time.perf_counter() < deadline:
+        # SIGINT shuts the context down (rclpy's handler): stop then, with what ran.
+        while not self.plant.done and self.context.ok() and time.perf_counter() < deadline:
             self.executor.spin_once(timeout_sec=0.1)
             if progress is not None:
                 progress(self.plant.k / n)
         self.wall_time = time.perf_counter() - t0
         # Let the last step's wrench and telemetry reach the recorder.
         end = time.perf_counter() + 0.2
-        while time.perf_counter() < end:
+        while time.perf_counter() < end and self.context.ok():
             self.executor.spin_once(timeout_sec=0.01)
         return self.plant.done
 
@@ -188,7 +189,10 @@ def run_lockstep(scenario: Scenario, **kwargs) -> LockstepRun:
     timeout = kwargs.pop('timeout', 3600.0)
     run = LockstepRun(scenario, **kwargs)
     try:
-        if not run.spin(timeout=timeout, progress=progress):
+        finished = run.spin(timeout=timeout, progress=progress)
+        if not run.context.ok():
+            raise KeyboardInterrupt
+        if not finished:
             raise RuntimeError(f'lock-step run did not finish within {timeout:g} s '
                                f'(step {run.plant.k} of {run.plant.n_steps})')
     finally:

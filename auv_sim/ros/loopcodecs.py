@@ -142,7 +142,7 @@ def encode_odom(codec: RawCodec, t_ns: int, eta: np.ndarray, nu: np.ndarray) -> 
 
 
 def _pose(name: str, v: np.ndarray) -> np.ndarray:
-    if not np.all(np.isfinite(v)):
+    if not np.isfinite(v).all():
         raise MessageError(f'{name}: non-finite value in {v.tolist()}')
     try:
         euler = quat_to_euler(v[3:7])
@@ -165,7 +165,7 @@ def decode_vec6(codec: RawCodec, data: bytes, name: str) -> Optional[Tuple[int, 
     r = codec.decode(data)
     if r is None:
         return None
-    if not np.all(np.isfinite(r[1])):
+    if not np.isfinite(r[1]).all():
         raise MessageError(f'{name}: non-finite value in {r[1].tolist()}')
     return r
 
@@ -183,7 +183,7 @@ def decode_trajectory(codec: RawCodec, data: bytes):
         return None
     t_ns, v = r
     eta_d = _pose('trajectory_msgs/MultiDOFJointTrajectory.points[0].transforms[0]', v)
-    if not np.all(np.isfinite(v[7:])):
+    if not np.isfinite(v[7:]).all():
         raise MessageError('trajectory_msgs/MultiDOFJointTrajectory.points[0]: non-finite '
                            'velocity or acceleration')
     return t_ns, eta_d, v[7:13], v[13:19]

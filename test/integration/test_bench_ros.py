@@ -1,0 +1,78 @@
+# Copyright 2026 The auv_nn_control Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Smoke tests of the ROS rows of ``auv-nn bench``, each row function in a very short mode.
+
+Only the shape of the rows is checked (value, anchor and ratio present, finite, positive) and
+generous sanity bounds: the machine is shared, so no timing goal is asserted.
+"""
+
+import math
+
+from auv_nn_control import bench
+from auv_nn_control.ros import bench_ros
+import pytest
+
+
+def _check(rows, n, low, high):
+    assert len(rows) == n
+    for r in rows:
+        for key in ('value', 'anchor', 'ratio'):
+            v = r[key]
+            assert isinstance(v, float) and math.isfinite(v) and v > 0.0, (r['row'], key, v)
+        assert low <= r['value'] <= high, (r['row'], r['value'])
+        assert r['values']['min'] <= r['values']['max']
+    assert bench.format_rows(rows).count('\n') == n + 1
+
+
+def test_row_functions_registered():
+    """Bench picks up the four ROS row functions after its own."""
+    funcs = bench.row_functions()
+    assert funcs[-4:] == bench_ros.ROW_FUNCTIONS
+    assert [f.__name__ for f in bench_ros.ROW_FUNCTIONS] == [
+        'bench_lockstep', 'bench_latency', 'bench_recorder', 'bench_memory']
+
+
+def test_lockstep_row():
+    """The one-process loop and the bare loop both run and give steps/s."""
+    rows = bench_ros.bench_lockstep(True, repeats=1, duration=0.4)
+    _check(rows, 1, 10.0, 1e6)
+    assert rows[0]['unit'] == 'steps/s'
+    assert rows[0]['messages_per_step'] == pytest.approx(12.0, abs=1.0)
+
+
+def test_latency_rows():
+    """The controller node and the echo anchor answer the probe at both rates."""
+    rows = bench_ros.bench_latency(True, blocks=1, seconds=0.4)
+    _check(rows, 6, 1.0, 1e6)   # us: above 1 us, below one second
+    p99 = [r for r in rows if r['row'].endswith('100 Hz, p99')]
+    assert len(p99) == 1 and p99[0]['goal'] == '<= 1000'
+    assert all(r['samples'] >= 20 for r in rows)
+
+
+def test_recorder_row():
+    """The recorder writes every message published to it; the BagWriter anchor runs."""
+    rows = bench_ros.bench_recorder(True, repeats=1, steps=200)
+    _check(rows, 1, 100.0, 1e8)
+    assert rows[0]['lossless'] is True
+    assert rows[0]['messages'] == 200 * 12
+
+
+def test_memory_rows():
+    """Peak RSS of a short demo and of a lock-step run at two lengths, with and without bag."""
+    rows = bench_ros.bench_memory(True, demo_duration=1.0, lengths=(1.0, 3.0))
+    _check(rows, 3, 10.0, 4096.0)   # MiB
+    assert rows[2]['bag_mib'] > 0.0
+    assert all(math.isfinite(r['growth_mib_per_sim_min']) for r in rows[1:])
