@@ -270,7 +270,7 @@ def test_replay_node_process_rate_1(recorded, context, ros_env):
         errors.append(check_timing(rows, 1.0))
     old = [data for _, _, data in iter_raw(recorded, ['/wrench'])]
     assert [r[3] for r in probe.of('/wrench')] == old, 'bytes differ from the recording'
-    print(f'replay rate 1: max timing error {max(errors) * 1e3:.2f} ms')
+    print(f'replay rate 1: p95 timing error {max(errors) * 1e3:.2f} ms')
 
 
 def _replay_in_process(ctx, probe, timeout: float = 20.0, **params) -> ReplayNode:
