@@ -25,7 +25,9 @@ Timing tolerance of the replay, stated here: 95 % of the intervals between succe
 of a topic, and of the messages' times since the first, are within 20 ms of the recorded ones
 divided by the rate (the stream is 100 Hz, so 20 ms is two periods; the measured errors are
 ~1 ms), and none is off by more than 250 ms (a scheduling stall of the 2-core test machine;
-the replay catches up after one).
+the replay catches up after one). In-process at rate 2 the same bounds apply to the replay's
+own send times against its schedule (mean and maximum lateness), because a probe in the same
+process measures the shared executor's queue.
 """
 
 import os
@@ -295,20 +297,24 @@ def _replay_in_process(ctx, probe, timeout: float = 20.0, **params) -> ReplayNod
 
 
 def test_replay_in_process_rate_2(recorded, context):
-    """All 12 topics at rate 2: every message arrives, in order, at half the recorded times."""
+    """All 12 topics at rate 2: every message arrives in order, sent at half the recorded times."""
     topics = bag_topics(recorded)
     probe = Probe(context, {name: import_message(t) for name, (t, _) in topics.items()})
     node = _replay_in_process(context, probe, bag_path=str(recorded), rate=2.0)
     assert node.finished and node.stats.count == 12 * STEPS
     for name in topics:
         assert len(probe.of(name)) == STEPS, name
-    rows = probe.of('/odom')
-    err = max(check_timing(probe.of(name), 2.0) for name in topics
-              if name != '/controller/weights')        # Float64MultiArray has no stamp
-    span = rows[-1][0] - rows[0][0]
-    assert abs(span - (STEPS - 1) * DT / 2.0) < STALL
-    print(f'replay rate 2: p95 timing error {err * 1e3:.2f} ms, '
-          f'lateness max {node.stats.late_max * 1e3:.2f} ms')
+    for name in topics:
+        if name != '/controller/weights':               # Float64MultiArray has no stamp
+            stamps = [r[2] for r in probe.of(name)]
+            assert stamps == sorted(stamps), f'{name}: out of order'
+    # The probe shares this process's executor with the replay, so its receipt times measure
+    # the executor's queue, not the replay; the timing is judged from the replay's own send
+    # times against its schedule (the rate-1 test above measures receipts in another process).
+    assert node.stats.late_mean < TOLERANCE, f'mean lateness {node.stats.late_mean * 1e3:.1f} ms'
+    assert node.stats.late_max < STALL, f'max lateness {node.stats.late_max * 1e3:.1f} ms'
+    print(f'replay rate 2: lateness mean {node.stats.late_mean * 1e3:.2f} ms, '
+          f'max {node.stats.late_max * 1e3:.2f} ms')
 
 
 def test_replay_topics_start_offset_and_clock(recorded, context):
