@@ -14,6 +14,7 @@
 
 """Pieces every node of the package shares: QoS, diagnostics, the Jazzy main() and executors."""
 
+import signal
 import sys
 from typing import Callable, List, Optional
 
@@ -103,6 +104,9 @@ def run_node(factory: Callable[..., Node], args: Optional[List[str]] = None,
     """
     # SIGINT ends the loop below through rclpy's own handler (the context shuts down);
     # EventsExecutor.spin() would not return after that, so the loop polls the context.
+    # Python's own SIGINT handler is replaced by a no-op first: a KeyboardInterrupt raised
+    # inside a callback that C++ code is running aborts the process.
+    previous_sigint = signal.signal(signal.SIGINT, lambda signum, frame: None)
     rclpy.init(args=args)
     context = rclpy.get_default_context()
     node = None
@@ -126,4 +130,5 @@ def run_node(factory: Callable[..., Node], args: Optional[List[str]] = None,
                 close()
             node.destroy_node()
         rclpy.try_shutdown()
+        signal.signal(signal.SIGINT, previous_sigint)
     return status

@@ -205,6 +205,15 @@ def _param_value(p: Parameter) -> Any:
     return v
 
 
+def _as_double(spec: ParamSpec, p: Parameter) -> Parameter:
+    """Return ``p`` with integer values turned into the doubles its spec declares."""
+    if spec.kind == 'double' and p.type_ == Parameter.Type.INTEGER:
+        return Parameter(p.name, Parameter.Type.DOUBLE, float(p.value))
+    if spec.kind == 'double_array' and p.type_ == Parameter.Type.INTEGER_ARRAY:
+        return Parameter(p.name, Parameter.Type.DOUBLE_ARRAY, [float(x) for x in p.value])
+    return p
+
+
 def declare_all(node: Node, specs: Sequence[ParamSpec],
                 cross_check: Optional[Callable[[Dict[str, Any]], None]] = None,
                 on_change: Optional[Callable[[Dict[str, Any]], None]] = None) -> Dict[str, Any]:
@@ -236,9 +245,16 @@ def declare_all(node: Node, specs: Sequence[ParamSpec],
     """
     table = spec_table(specs)
     values: Dict[str, Any] = {}
+    retyped = []
     for s in specs:
         p = node.declare_parameter(s.name, s.default, s.descriptor())
         values[s.name] = check(s, _param_value(p))
+        q = _as_double(s, p)
+        if q is not p:
+            retyped.append(q)
+    if retyped:
+        # Integers from a params file or an override are stored as the declared doubles.
+        node.set_parameters(retyped)
     if cross_check is not None:
         cross_check(dict(values))
 
@@ -261,5 +277,10 @@ def declare_all(node: Node, specs: Sequence[ParamSpec],
             on_change(dict(values))
         return SetParametersResult(successful=True)
 
+    def pre_set(params: List[Parameter]) -> List[Parameter]:
+        # ros2 param set sends [200, 0, ...] as an integer array; store the declared doubles.
+        return [_as_double(table[p.name], p) if p.name in table else p for p in params]
+
+    node.add_pre_set_parameters_callback(pre_set)
     node.add_on_set_parameters_callback(on_set)
     return values

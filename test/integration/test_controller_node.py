@@ -345,3 +345,16 @@ def test_malformed_inputs_counted_never_nan(harness, case):
     # and the loop goes on with good data
     tau = h.send(t=2.0)
     assert np.all(np.isfinite(tau))
+
+
+def test_integer_values_are_stored_as_doubles(harness):
+    """An integer array from ros2 param set is stored with the declared double type."""
+    h = harness
+    assert h.set_params(k_pd=[400, 0, 0, 0, 300, 300], mass=31)[0].successful
+    p = h.ctrl.get_parameter('k_pd')
+    assert p.type_ == RclpyParameter.Type.DOUBLE_ARRAY
+    assert list(p.value) == [400.0, 0.0, 0.0, 0.0, 300.0, 300.0]
+    assert h.ctrl.get_parameter('mass').type_ == RclpyParameter.Type.DOUBLE
+    req = GetParameters.Request(names=['k_pd'])
+    res = h.call(h.get_cli, req)
+    assert res.values[0].type == ParameterType.PARAMETER_DOUBLE_ARRAY
