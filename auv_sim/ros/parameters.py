@@ -32,6 +32,7 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 from rcl_interfaces.msg import ParameterType, SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+import yaml
 
 __all__ = ['ParamSpec', 'ParameterError', 'check', 'declare_all', 'spec_table']
 
@@ -206,11 +207,27 @@ def _param_value(p: Parameter) -> Any:
 
 
 def _as_double(spec: ParamSpec, p: Parameter) -> Parameter:
-    """Return ``p`` with integer values turned into the doubles its spec declares."""
-    if spec.kind == 'double' and p.type_ == Parameter.Type.INTEGER:
-        return Parameter(p.name, Parameter.Type.DOUBLE, float(p.value))
-    if spec.kind == 'double_array' and p.type_ == Parameter.Type.INTEGER_ARRAY:
-        return Parameter(p.name, Parameter.Type.DOUBLE_ARRAY, [float(x) for x in p.value])
+    """
+    Return ``p`` with its value in the double type its spec declares, where that is lossless.
+
+    ``ros2 param set`` guesses types from YAML: ``[200, 0, ...]`` arrives as an integer array,
+    ``[-1.0, 0, ...]`` and ``2e4`` as strings.  Anything that does not convert is returned as
+    it is, for the validator to refuse with its reason.
+    """
+    T = Parameter.Type
+    try:
+        if spec.kind == 'double' and p.type_ == T.INTEGER:
+            return Parameter(p.name, T.DOUBLE, float(p.value))
+        if spec.kind == 'double' and p.type_ == T.STRING:
+            return Parameter(p.name, T.DOUBLE, float(p.value))
+        if spec.kind == 'double_array' and p.type_ == T.INTEGER_ARRAY:
+            return Parameter(p.name, T.DOUBLE_ARRAY, [float(x) for x in p.value])
+        if spec.kind == 'double_array' and p.type_ == T.STRING:
+            items = yaml.safe_load(p.value)
+            if isinstance(items, list) and not any(isinstance(x, bool) for x in items):
+                return Parameter(p.name, T.DOUBLE_ARRAY, [float(x) for x in items])
+    except (TypeError, ValueError, yaml.YAMLError):
+        pass
     return p
 
 

@@ -358,3 +358,15 @@ def test_integer_values_are_stored_as_doubles(harness):
     req = GetParameters.Request(names=['k_pd'])
     res = h.call(h.get_cli, req)
     assert res.values[0].type == ParameterType.PARAMETER_DOUBLE_ARRAY
+
+
+def test_mixed_lists_sent_as_strings_are_parsed(harness):
+    """ros2 param set sends "[-1.0, 0, ...]" and "2e4" as strings; they are read as numbers."""
+    h = harness
+    res = h.set_params(k_pd='[250.0, 0, 0, 0, 300, 300]', dt_max='0.25')
+    assert res[0].successful and res[1].successful, (res[0].reason, res[1].reason)
+    assert list(h.ctrl.get_parameter('k_pd').value) == [250.0, 0.0, 0.0, 0.0, 300.0, 300.0]
+    bad = h.set_params(k_pd='[-1.0, 0, 0, 0, 300, 300]')[0]
+    assert not bad.successful and 'k_pd[0]: must be >= 0' in bad.reason
+    bad = h.set_params(k_pd='fast')[0]
+    assert not bad.successful and 'k_pd' in bad.reason
