@@ -329,7 +329,7 @@ class ControllerNode(Node):
                          f'{self._last_t_ns} ns')
             return
         self._odom = (t_ns, eta, nu)
-        self._last_odom_wall = self.get_clock().now()
+        self._last_odom_wall = time.monotonic()
         self._try_compute()
 
     def _on_accel(self, msg: AccelStamped) -> None:
@@ -427,7 +427,7 @@ class ControllerNode(Node):
             self._tick = (t_ns, time.monotonic())
             # The loop is alive: missing odom is a dropout, judged in simulated time here, not
             # by the wall-clock watchdog.
-            self._last_odom_wall = self.get_clock().now()
+            self._last_odom_wall = time.monotonic()
 
     def _check_tick(self) -> None:
         """Answer a /clock tick whose odom has not come within ``dropout_grace``."""
@@ -461,7 +461,7 @@ class ControllerNode(Node):
     def _check_watchdog(self) -> None:
         if self._last_odom_wall is None:
             return
-        age = (self.get_clock().now() - self._last_odom_wall).nanoseconds * 1e-9
+        age = time.monotonic() - self._last_odom_wall
         if age > self.p['watchdog_timeout'] and not self.stale:
             self.stale = True
             self.counts['watchdog_trips'] += 1
@@ -530,7 +530,7 @@ class ControllerNode(Node):
         values = {'law': self.controller.kind, 'mode': self.p['mode'], **self.counts,
                   'frozen': self.frozen, 'last_reject': self.last_reject}
         if self._last_odom_wall is not None:
-            age = (self.get_clock().now() - self._last_odom_wall).nanoseconds * 1e-9
+            age = time.monotonic() - self._last_odom_wall
             values['odom_age_s'] = f'{age:.3f}'
         if isinstance(self.controller, LPNNController):
             values['weight_norm'] = f'{float(np.linalg.norm(self.controller.W)):.6g}'

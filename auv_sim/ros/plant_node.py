@@ -27,6 +27,7 @@ a wall-clock timer with the latest wrench.
 """
 
 import os
+import time
 from typing import Optional
 
 from auv_sim.disturbances import OceanCurrent, parse_events
@@ -144,6 +145,7 @@ class PlantNode(Node):
         self.frame = p['world_frame']
         self.body_frame = p['body_frame']
         self.noise = np.array(p['noise_std'])
+        self._noisy = bool(np.any(self.noise > 0.0))
         self._rng = np.random.default_rng(p['noise_seed'])
         self.k = 0
         self.t_ns = 0
@@ -166,7 +168,7 @@ class PlantNode(Node):
                           if p['publish_clock'] else None)
         self.create_subscription(WrenchStamped, 'wrench', self._on_wrench_raw, LOOP_QOS,
                                  raw=True)
-        self._last_publish = self.get_clock().now()
+        self._last_publish = time.monotonic()
         if self.lockstep:
             self._start_timer = self.create_timer(0.02, self._try_start)
             self._timeout_timer = self.create_timer(
@@ -190,7 +192,7 @@ class PlantNode(Node):
 
     def _publish(self) -> None:
         eta, nu, nu_dot = self.plant.x[:6], self.plant.x[6:], self.plant.nu_dot
-        if np.any(self.noise > 0.0):
+        if self._noisy:
             n = self.noise
             r = self._rng.standard_normal(18)
             eta = eta + np.repeat(n[:2], 3) * r[:6]
@@ -202,7 +204,7 @@ class PlantNode(Node):
         if not self._in_dropout:
             self.pub_odom.publish(encode_odom(self._odom_codec, self.t_ns, eta, nu))
             self.pub_accel.publish(self._accel_codec.encode(self.t_ns, nu_dot))
-        self._last_publish = self.get_clock().now()
+        self._last_publish = time.monotonic()
 
     def _advance(self) -> None:
         self.plant.step(self.tau_cmd, self.dt)
@@ -230,10 +232,10 @@ class PlantNode(Node):
             return
         if self.count_subscribers('wrench') < self.p['wait_for_wrench_subscribers']:
             return
-        now = self.get_clock().now()
+        now = time.monotonic()
         if self._peers_seen is None:
             self._peers_seen = now
-        if (now - self._peers_seen).nanoseconds * 1e-9 < self.p['start_delay']:
+        if now - self._peers_seen < self.p['start_delay']:
             return
         self.started = True
         self._start_timer.cancel()
@@ -242,7 +244,7 @@ class PlantNode(Node):
     def _check_timeout(self) -> None:
         if not self.started or self.done:
             return
-        waited = (self.get_clock().now() - self._last_publish).nanoseconds * 1e-9
+        waited = time.monotonic() - self._last_publish
         if self._in_dropout:
             if waited > self.p['dropout_wait']:
                 # The sensors are out and no controller answered: hold the last command.
