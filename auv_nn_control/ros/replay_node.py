@@ -60,7 +60,7 @@ from auv_nn_control.replay import (
     open_loop, published_wrench, repair_bag, ReplayError)
 from auv_nn_control.ros.controller_node import config_from_params, CONTROLLER_PARAMS
 from auv_nn_control.weights import load_weights
-from auv_sim.ros.common import Diagnostics, LOOP_QOS, make_executor, OK, WARN
+from auv_sim.ros.common import Diagnostics, LOOP_QOS, make_executor, OK, run_node, WARN
 from auv_sim.ros.conversions import (
     accel_to_array, MessageError, ns_to_sec, odom_to_arrays, stamp_to_ns, trajectory_to_arrays)
 from auv_sim.ros.loopcodecs import (
@@ -72,7 +72,6 @@ import numpy as np
 from rcl_interfaces.msg import IntegerRange, ParameterDescriptor
 import rclpy
 from rclpy.duration import Duration
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.serialization import serialize_message
@@ -490,27 +489,7 @@ def main(args: Optional[List[str]] = None) -> int:
         Exit status: 0, or 2 if a parameter or the bag is invalid.
 
     """
-    rclpy.init(args=args)
-    node = ex = None
-    status = 0
-    try:
-        node = ReplayNode()
-        ex = make_executor(node.context)
-        ex.add_node(node)
-        spin_replay(node, ex)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except ValueError as exc:
-        print(f'[replay] error: {exc}', file=sys.stderr)
-        status = 2
-    finally:
-        if ex is not None:
-            ex.shutdown()
-        if node is not None:
-            node.close()
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return status
+    return run_node(ReplayNode, args, spin=spin_replay, name='replay')
 
 
 # --------------------------------------------------------------------------------------------

@@ -94,13 +94,15 @@ class Diagnostics:
 
 
 def run_node(factory: Callable[..., Node], args: Optional[List[str]] = None,
-             executor: str = 'events', done_attr: Optional[str] = None) -> int:
+             executor: str = 'events', done_attr: Optional[str] = None,
+             spin: Optional[Callable] = None, name: str = 'node') -> int:
     """
     Run one node in the Jazzy form: init, spin, handle interrupts, destroy, shut down.
 
     ``factory`` builds the node; a ValueError from it (a bad parameter) is printed as one
-    line and gives exit status 2.  With ``done_attr`` naming a Future of the node, spinning
-    ends when it completes (a plant with a finite duration).
+    line naming ``name`` and gives exit status 2.  With ``done_attr`` naming a Future of the
+    node, spinning ends when it completes (a plant with a finite duration); ``spin(node,
+    executor)`` replaces the spin loop altogether (it must return when the context shuts down).
     """
     # SIGINT ends the loop below through rclpy's own handler (the context shuts down);
     # EventsExecutor.spin() would not return after that, so the loop polls the context.
@@ -109,21 +111,26 @@ def run_node(factory: Callable[..., Node], args: Optional[List[str]] = None,
     previous_sigint = signal.signal(signal.SIGINT, lambda signum, frame: None)
     rclpy.init(args=args)
     context = rclpy.get_default_context()
-    node = None
+    node = ex = None
     status = 0
     try:
         node = factory()
         ex = make_executor(kind=executor)
         ex.add_node(node)
-        done = getattr(node, done_attr) if done_attr else None
-        while context.ok() and not (done is not None and done.done()):
-            ex.spin_once(timeout_sec=0.1)
+        if spin is not None:
+            spin(node, ex)
+        else:
+            done = getattr(node, done_attr) if done_attr else None
+            while context.ok() and not (done is not None and done.done()):
+                ex.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except ValueError as exc:
-        print(f'[{getattr(node, "get_name", lambda: "node")()}] error: {exc}', file=sys.stderr)
+        print(f'[{name}] error: {exc}', file=sys.stderr)
         status = 2
     finally:
+        if ex is not None:
+            ex.shutdown()
         if node is not None:
             close = getattr(node, 'close', None)
             if close is not None:
