@@ -60,6 +60,15 @@ class SensorError(ValueError):
     """A sensor specification is out of range."""
 
 
+def _check_figures(spec, prefix: str, high: float, *names: str) -> None:
+    """Raise `SensorError` unless each named field of ``spec`` is a finite number in [0, high)."""
+    for name in names:
+        v = getattr(spec, name)
+        if not (isinstance(v, (int, float)) and math.isfinite(v) and 0.0 <= v < high):
+            raise SensorError(f'{prefix}.{name}: must be a finite number in [0, {high:g}), '
+                              f'got {v!r}')
+
+
 @dataclass(frozen=True)
 class ImuSpec:
     """
@@ -90,11 +99,8 @@ class ImuSpec:
     source: str = 'noise-free'
 
     def __post_init__(self):
-        for name in ('accel_noise_density', 'gyro_noise_density', 'accel_bias_instability',
-                     'gyro_bias_instability'):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and 0.0 <= v < 1e3):
-                raise SensorError(f'imu.{name}: must be a finite number in [0, 1e3), got {v!r}')
+        _check_figures(self, 'imu', 1e3, 'accel_noise_density', 'gyro_noise_density',
+                       'accel_bias_instability', 'gyro_bias_instability')
         tc = self.bias_time_constant
         if not (isinstance(tc, (int, float)) and math.isfinite(tc) and tc > 0.0):
             raise SensorError(f'imu.bias_time_constant: must be a finite number > 0, got {tc!r}')
@@ -241,11 +247,8 @@ class NavSpec:
     source: str = 'noise-free'
 
     def __post_init__(self):
-        for name in ('velocity_scale', 'velocity_offset', 'position_drift', 'rate_bias',
-                     'tilt_bias'):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and 0.0 <= v < 1.0):
-                raise SensorError(f'odom.{name}: must be a finite number in [0, 1), got {v!r}')
+        _check_figures(self, 'odom', 1.0, 'velocity_scale', 'velocity_offset', 'position_drift',
+                       'rate_bias', 'tilt_bias')
 
 
 INS_DVL_TANG_2013 = NavSpec(
