@@ -34,6 +34,8 @@
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
+  <!-- The plant's model compiled (auv_sim/fast.py); built and tested with numba 0.68. -->
+  <exec_depend>python3-numba</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <!-- Bag writing and reading.  rosdep keys of ros/rosdistro rosdep/python.yaml: both are

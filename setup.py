@@ -92,6 +92,7 @@ setup(
     ],
     install_requires=[
         'numpy',
+        'numba',
         'pyyaml',
         'matplotlib',
         'mcap',

@@ -17,11 +17,12 @@ N vehicles with different parameters, stepped together: the batched plant.
 
 `VehicleBatch` stacks the parameters of N `auv_sim.vehicle.Vehicle` objects along a leading
 axis; `BatchPlant` is the batched `auv_sim.simulator.Plant`: the same equations
-(`auv_sim.model.derivative`), the same RK4 (`auv_sim.integrators.rk4`) and the same
-disturbances (`auv_sim.disturbances`: ocean current with its Gauss-Markov part, wrench
-pulses, scheduled current steps, actuator losses and payload drops) run on numpy rows of
-N values instead of Python floats.  Public arrays have the batch axis first (``x`` is
-``(N, 12)``); inside, the state is kept component-major, ``(12, N)``.
+(`auv_sim.model.derivative`) and the same RK4 (`auv_sim.integrators.rk4`), compiled and run
+vehicle by vehicle on all cores (`auv_sim.fast`), under the same disturbances
+(`auv_sim.disturbances`: ocean current with its Gauss-Markov part, wrench pulses, scheduled
+current steps, actuator losses and payload drops), on numpy rows of N values.  Public arrays
+have the batch axis first (``x`` is ``(N, 12)``); inside, the state is kept component-major,
+``(12, N)``.
 """
 
 from dataclasses import dataclass
@@ -29,8 +30,8 @@ from typing import Optional, Sequence, Tuple, Union
 
 from auv_sim.arrays import freeze_rows
 from auv_sim.disturbances import Event, OceanCurrent, Schedule, WrenchPulse
-from auv_sim.integrators import rk4
-from auv_sim.model import Coefficients, derivative
+from auv_sim.fast import derivative_rows, rk4_rows, step_error, threads
+from auv_sim.model import packed, restoring_coefficients
 from auv_sim.vehicle import Vehicle
 import numpy as np
 
@@ -149,7 +150,9 @@ class BatchPlant:
     substeps : int
         RK4 sub-steps per step.
     singular : str
-        ``'raise'`` or ``'nan'`` (`auv_sim.model.Coefficients`).
+        At a singular attitude (``|cos theta| < COS_THETA_MIN``): ``'raise'`` a
+        `KinematicsError` naming the vehicle, or ``'nan'``: that vehicle's state becomes NaN
+        and the others go on (Monte Carlo).
     effectiveness : ndarray, shape (N, 6) or (6,), optional
         Actuator effectiveness per DOF (1 = nominal), applied after the limits and the mask
         as in `auv_sim.simulator.Plant`.
@@ -159,6 +162,9 @@ class BatchPlant:
         Body wrench disturbances, the same for every vehicle.
     events : sequence of Event
         Scheduled disturbances and faults, the same for every vehicle.
+    threads : int, optional
+        Threads the vehicles are stepped on (default: numba's, all cores or
+        ``NUMBA_NUM_THREADS``); the result does not depend on it.
 
     """
 
@@ -167,11 +173,16 @@ class BatchPlant:
                  v_c: Optional[np.ndarray] = None, substeps: int = 1, singular: str = 'raise',
                  effectiveness: Optional[ArrayLike] = None,
                  current: Optional[OceanCurrent] = None, pulses: Sequence[WrenchPulse] = (),
-                 events: Sequence[Event] = ()):
+                 events: Sequence[Event] = (), threads: Optional[int] = None):
         self.batch = (vehicles if isinstance(vehicles, VehicleBatch)
                       else VehicleBatch.from_vehicles(vehicles))
         self.n = n = len(self.batch)
-        self._coef = Coefficients(self.batch, singular)
+        if singular not in ('raise', 'nan'):
+            raise ValueError(f"singular: must be 'raise' or 'nan', got {singular!r}")
+        self.singular = singular
+        self.threads = threads
+        self._K = packed(self.batch)
+        self._g_nominal = self._restoring(self.batch.W, self.batch.B)
         self.substeps = int(substeps)
         if self.substeps < 1:
             raise BatchError(f'BatchPlant: substeps must be >= 1, got {substeps}')
@@ -213,20 +224,41 @@ class BatchPlant:
         self._F = np.zeros((6, self.n))
         self._nu_dot[:] = self._derivative(self._x)[6:12]
 
+    def _restoring(self, W, B) -> np.ndarray:
+        """Return the restoring coefficients (4, N) at weights ``W`` and buoyancies ``B``."""
+        g = restoring_coefficients(W, B, self.batch.r_G, self.batch.r_B)
+        return np.array([np.broadcast_to(gi, (self.n,)) for gi in g], dtype=float)
+
     def _inputs(self) -> tuple:
         """Return the model's inputs ``(tau, g, v_c)`` as rows, at the present time."""
         tau = self._F
         td = self.schedule.wrench(self.t)
         if td is not None:
             tau = tau + np.asarray(td, dtype=float)[:, None]
-        c = self._coef
         nominal = self.W is self.batch.W and self.B is self.batch.B
-        g = c.g_nominal if nominal else c.restoring_coefficients(self.W, self.B)
+        g = self._g_nominal if nominal else self._restoring(self.W, self.B)
         vc = self.current.value().T if self.current.active else None
         return tau, g, vc
 
-    def _derivative(self, x) -> list:
-        return derivative(self.t, x, self._coef, *self._inputs())
+    def _checked(self, out: np.ndarray, x: np.ndarray, inputs: tuple, h: float,
+                 substeps: int) -> np.ndarray:
+        """Return ``out``, or raise the `KinematicsError` of the first singular vehicle."""
+        if self.singular == 'nan' or np.isfinite(out).all():
+            return out
+        tau, g, vc = inputs
+        for i in np.flatnonzero(~np.isfinite(out).all(axis=0)):
+            err = step_error(x[:, i], self._K[i], tau[:, i], g[:, i],
+                             None if vc is None else vc[:, i], h, substeps,
+                             f' for vehicle {i} ({self.batch.names[i]})')
+            if err is not None:
+                raise err
+        return out
+
+    def _derivative(self, x) -> np.ndarray:
+        inputs = self._inputs()
+        with threads(self.threads):
+            out = derivative_rows(self.t, self._K, x, *inputs)
+        return self._checked(out, x, inputs, 0.0, 0)
 
     @property
     def x(self) -> np.ndarray:
@@ -275,9 +307,10 @@ class BatchPlant:
         F *= self._mask
         F *= self.effectiveness.T
         self._F = F
-        x = rk4(derivative, self.t, self._x, dt / self.substeps, self.substeps, self._coef,
-                *self._inputs())
-        self._x[:] = x
+        inputs, h = self._inputs(), dt / self.substeps
+        with threads(self.threads):
+            x = rk4_rows(self.t, self._K, self._x, *inputs, h, self.substeps)
+        self._x[:] = self._checked(x, self._x, inputs, h, self.substeps)
         self.current.advance(dt)
         self.t += dt
         if v_c_next is not None:

@@ -12,52 +12,45 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Fixed-step integrators: the one RK4 step, on components, and its array form."""
+"""
+Fixed-step integrators: the one RK4 step.
+
+`rk4` runs as plain Python on a state of float components (a list or tuple) or an ndarray,
+and compiled by numba on a tuple of floats (`auv_sim.fast`, which gives `lin` its tuple form
+there).
+"""
 
 from typing import Callable, Mapping, Sequence
 
 import numpy as np
 
-__all__ = ['rk4', 'rk4_step']
+__all__ = ['lin', 'rk4', 'rk4_step']
 
 
-def _lin(x, a: float, k):
-    """Return ``x + a k``: componentwise for a list of components, whole for an ndarray."""
-    if type(x) is list:
-        return [xi + a * ki for xi, ki in zip(x, k)]
-    return x + a * k
+def lin(x, a: float, k):
+    """Return ``x + a k``: componentwise for a list or tuple of components, whole for an array."""
+    if isinstance(x, np.ndarray):
+        return x + a * k
+    return tuple([xi + a * ki for xi, ki in zip(x, k)])
 
 
 def rk4(f: Callable, t: float, x: Sequence, h: float, substeps: int, *args):
     """
     Advance ``x`` by ``substeps`` classical Runge-Kutta steps of ``h``, inputs held.
 
-    The state is a list of components (floats: one vehicle, without numpy overhead) or an
-    ndarray whose first axis is the component (a batch: ``(12, N)``, one row per component;
-    or a plain state vector); ``f(t, x, *args)`` returns a sequence of components.  ``x`` is
-    not modified; the state at ``t + substeps h`` is returned with the type of ``x``.
+    The state is a sequence of float components (one vehicle, without numpy overhead) or an
+    ndarray; ``f(t, x, *args)`` returns the rates in the same form.  ``x`` is not modified;
+    the state at ``t + substeps h`` is returned, a tuple (components) or an ndarray.
     """
-    array = type(x) is not list
-    if array:
-        x = np.asarray(x, dtype=float)
     h2, h6 = 0.5 * h, h / 6.0
     for i in range(substeps):
         ti = t + i * h
-        k1 = _rate(f, ti, x, args, array)
-        k2 = _rate(f, ti + h2, _lin(x, h2, k1), args, array)
-        k3 = _rate(f, ti + h2, _lin(x, h2, k2), args, array)
-        k4 = _rate(f, ti + h, _lin(x, h, k3), args, array)
-        if array:
-            k = k1 + 2.0 * k2 + 2.0 * k3 + k4
-        else:
-            k = [b1 + 2.0 * b2 + 2.0 * b3 + b4 for b1, b2, b3, b4 in zip(k1, k2, k3, k4)]
-        x = _lin(x, h6, k)
+        k1 = f(ti, x, *args)
+        k2 = f(ti + h2, lin(x, h2, k1), *args)
+        k3 = f(ti + h2, lin(x, h2, k2), *args)
+        k4 = f(ti + h, lin(x, h, k3), *args)
+        x = lin(x, h6, lin(lin(lin(k1, 2.0, k2), 2.0, k3), 1.0, k4))  # k1 + 2 k2 + 2 k3 + k4
     return x
-
-
-def _rate(f: Callable, t: float, x, args: tuple, array: bool):
-    """Return ``f(t, x, *args)``, stacked into an ndarray for an ndarray state."""
-    return np.array(f(t, x, *args)) if array else f(t, x, *args)
 
 
 def rk4_step(f: Callable, t: float, x: np.ndarray, u: np.ndarray, params: Mapping, dt: float,

@@ -28,7 +28,9 @@ a numpy row of shape (N,) (N vehicles at once), so the plant, the controller, th
 and the batched paths all run these same functions.  The matrix functions (`R_zyx`,
 `T_zyx`, `J`, `J_dot`, `eta_rates`, `eta_dot_to_nu`) are built from them.
 
-Pure numpy; the plant and the controller share this module.
+Pure numpy; the plant and the controller share this module.  The functions the plant's model
+calls (`rotation`, `frame_of`, `j_times`, `singular`) are also compiled by numba in
+`auv_sim.fast`, from this same source.
 """
 
 import math
@@ -41,7 +43,8 @@ __all__ = [
     'skew', 'wrap_angle',
     'eta_dot_to_nu', 'eta_rates', 'KinematicsError', 'COS_THETA_MIN', 'Frame', 'frame',
     'frame_of', 'frame_rows', 'rotation', 'j_times', 'j_t_times', 'j_inv_times', 'j_dot_times',
-    'gravity_body', 'specific_force', 'linear_acceleration_from_imu', 'singular_error',
+    'gravity_body', 'specific_force', 'linear_acceleration_from_imu', 'singular',
+    'singular_error',
 ]
 
 #: The six degrees of freedom in SNAME order: eta = [x y z phi theta psi], and the wrench
@@ -89,6 +92,11 @@ def frame_of(sphi, cphi, sth, cth, spsi, cpsi) -> Frame:
                         sphi * tth, cphi * tth, sphi / cth, cphi / cth, sphi, cphi, sth, cth))
 
 
+def singular(cth: float) -> bool:
+    """Return whether ``cth`` = cos(theta) is too close to 0 for the Euler kinematics."""
+    return -COS_THETA_MIN < cth < COS_THETA_MIN
+
+
 def singular_error(theta, where: str = '') -> KinematicsError:
     """Return the error of a singular attitude at pitch ``theta``; ``where`` names the run."""
     return KinematicsError(
@@ -99,7 +107,7 @@ def singular_error(theta, where: str = '') -> KinematicsError:
 def frame(phi: float, theta: float, psi: float) -> Frame:
     """Return J(eta) at one attitude (rad) as floats; KinematicsError near theta = +-pi/2."""
     cth = math.cos(theta)
-    if -COS_THETA_MIN < cth < COS_THETA_MIN:
+    if singular(cth):
         raise singular_error(theta)
     return frame_of(math.sin(phi), math.cos(phi), math.sin(theta), cth, math.sin(psi),
                     math.cos(psi))
@@ -116,13 +124,13 @@ def frame_rows(phi: np.ndarray, theta: np.ndarray, psi: np.ndarray,
     return frame_of(np.sin(phi), np.cos(phi), np.sin(theta), cth, np.sin(psi), np.cos(psi))
 
 
-def j_times(f: Frame, a: Sequence) -> list:
+def j_times(f: Frame, a: Sequence) -> tuple:
     """Return ``J(eta) a`` (``eta_dot`` for ``a = nu``) for the frame ``f``."""
     R00, R01, R02, R10, R11, R12, R20, R21, R22, T01, T02, T21, T22, sphi, cphi, _, _ = f
     x, y, z, p, q, r = a
-    return [R00 * x + R01 * y + R02 * z, R10 * x + R11 * y + R12 * z,
+    return (R00 * x + R01 * y + R02 * z, R10 * x + R11 * y + R12 * z,
             R20 * x + R21 * y + R22 * z, p + T01 * q + T02 * r, cphi * q - sphi * r,
-            T21 * q + T22 * r]
+            T21 * q + T22 * r)
 
 
 def j_t_times(f: Frame, a: Sequence) -> list:

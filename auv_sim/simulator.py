@@ -25,8 +25,9 @@ import math
 from typing import Optional, Sequence
 
 from auv_sim.disturbances import Event, OceanCurrent, Schedule, WrenchPulse
-from auv_sim.integrators import rk4, rk4_step
-from auv_sim.model import Coefficients, derivative
+from auv_sim.fast import derivative_rows, rk4_rows, step_error
+from auv_sim.integrators import rk4_step
+from auv_sim.model import Coefficients
 from auv_sim.vehicle import dynamics, Vehicle
 import numpy as np
 
@@ -47,9 +48,9 @@ class Plant:
     """
     A simulated vehicle.
 
-    The state is integrated by `auv_sim.integrators.rk4` over `auv_sim.model.derivative` on
-    Python floats (the functions `auv_sim.batch.BatchPlant` runs on rows);
-    ``reference=True`` uses the matrix-form `auv_sim.vehicle.dynamics` instead (slow; the
+    The state is integrated by `auv_sim.integrators.rk4` over `auv_sim.model.derivative`,
+    compiled (`auv_sim.fast`, the kernels of `auv_sim.batch.BatchPlant` for one vehicle, in
+    this thread); ``reference=True`` uses the matrix-form `auv_sim.vehicle.dynamics` instead (slow; the
     independent check of the tests and the bench's anchor).  Both agree to rounding.
 
     ``eta0``, ``nu0``: initial pose (m, rad) and body velocity (m/s, rad/s); ``pulses``:
@@ -88,6 +89,7 @@ class Plant:
     def vehicle(self, vehicle: Vehicle) -> None:
         self._vehicle = vehicle
         self._coef = Coefficients(vehicle)
+        self._K = self._coef.packed[None, :]
         self._tau_max = tuple(float(c) for c in vehicle.tau_max)
         self._mask = tuple(float(c) for c in vehicle.actuation_mask)
         self.params['vehicle'] = vehicle
@@ -145,20 +147,35 @@ class Plant:
         p['v_c'] = self.current.value() if self.current.active else None
         p['tau_dist'] = self.schedule.wrench(t)
 
-    def _inputs(self, applied: list) -> tuple:
-        """Return the model's inputs ``(tau, g, v_c)`` for the present params, as floats."""
+    def _inputs(self, applied) -> tuple:
+        """Return the model's inputs ``(tau, g, v_c)`` for the present params, as columns."""
         p = self.params
         v_c, td = p['v_c'], p['tau_dist']
-        tau = applied if td is None else [a + b for a, b in zip(applied, td.tolist())]
+        tau = np.array(applied, dtype=float)
+        if td is not None:
+            tau += td
         g = (self._coef.g_nominal if 'W' not in p and 'B' not in p
              else self._coef.restoring_coefficients(self.W, self.B))
-        return tau, g, None if v_c is None else v_c.tolist()
+        return (tau[:, None], np.array(g)[:, None],
+                None if v_c is None else np.asarray(v_c, dtype=float)[:, None])
+
+    def _checked(self, out: np.ndarray, x: np.ndarray, inputs: tuple, h: float,
+                 substeps: int) -> np.ndarray:
+        """Return ``out[:, 0]``, or raise the `KinematicsError` of a singular attitude."""
+        if not all(map(math.isfinite, out[:, 0].tolist())):
+            tau, g, vc = inputs
+            err = step_error(x, self._K[0], tau[:, 0], g[:, 0], None if vc is None else vc[:, 0],
+                             h, substeps)
+            if err is not None:
+                raise err
+        return out[:, 0]
 
     def _nu_dot(self, x: np.ndarray, tau: np.ndarray) -> np.ndarray:
         if self.reference:
             return dynamics(self.t, x, tau, self.params)[6:]
-        xl, tl = np.asarray(x, dtype=float).tolist(), np.asarray(tau, dtype=float).tolist()
-        return np.array(derivative(self.t, xl, self._coef, *self._inputs(tl))[6:])
+        inputs = self._inputs(tau)
+        out = derivative_rows(self.t, self._K, x[:, None], *inputs, parallel=False)
+        return self._checked(out, x, inputs, 0.0, 0)[6:]
 
     def acceleration(self, x: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """Return nu_dot at state ``x`` under the applied wrench ``tau``."""
@@ -188,8 +205,10 @@ class Plant:
             self.x = rk4_step(dynamics, self.t, self.x, self.tau_applied, self.params, dt,
                               self.substeps)
         else:
-            self.x = np.array(rk4(derivative, self.t, self.x.tolist(), dt / self.substeps,
-                                  self.substeps, self._coef, *self._inputs(applied)))
+            inputs, h = self._inputs(applied), dt / self.substeps
+            out = rk4_rows(self.t, self._K, self.x[:, None], *inputs, h, self.substeps,
+                           parallel=False)
+            self.x = self._checked(out, self.x, inputs, h, self.substeps)
         self.current.advance(dt)
         self.t += dt
         self._update_params(self.t)

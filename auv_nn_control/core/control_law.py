@@ -114,7 +114,7 @@ def _frame(phi, theta, psi) -> Frame:
 
 def _earth(f: Frame, nu: list, nu_dot: list) -> tuple:
     """Return ``(q_dot, q_ddot)`` = ``(J nu, J_dot nu + J nu_dot)`` as lists."""
-    q_dot = j_times(f, nu)
+    q_dot = list(j_times(f, nu))
     jd = j_dot_times(f, nu, nu)
     acc = j_times(f, nu_dot)
     return q_dot, [jd[i] + acc[i] for i in range(6)]

@@ -32,7 +32,8 @@ from auv_sim.batch import BatchError, BatchPlant, VehicleBatch
 from auv_sim.disturbances import OceanCurrent, parse_events, WrenchPulse
 from auv_sim.integrators import rk4, rk4_step
 from auv_sim.kinematics import KinematicsError
-from auv_sim.model import Coefficients, derivative
+from auv_sim.fast import derivative_rows, rk4_rows
+from auv_sim.model import Coefficients, derivative, packed, restoring_coefficients
 from auv_sim.simulator import Plant
 from auv_sim.vehicle import dynamics, load_vehicle
 import numpy as np
@@ -85,24 +86,27 @@ def test_vehicle_batch_stacks_and_validates(vehicles):
                         'D_L': np.zeros((N, 5))})
 
 
-def rows_model(coef, x, tau, v_c, td, W, B):
+def rows_model(batch, x, tau, v_c, td, W, B):
     """
-    Return the model's arguments on rows for batch-first inputs.
+    Return the compiled model's arguments on rows for batch-first inputs.
 
     Returns
     -------
     tuple
-        ``(x, tau, g, v_c)`` component-major.
+        ``(K, x, tau, g, v_c)``, component-major.
 
     """
     tau = tau if td is None else tau + td
-    g = coef.g_nominal if W is None else coef.restoring_coefficients(W, B)
-    return x.T, tau.T, g, None if v_c is None else v_c.T
+    W = batch.W if W is None else W
+    B = batch.B if B is None else B
+    g = np.array([np.broadcast_to(gi, (len(batch),))
+                  for gi in restoring_coefficients(W, B, batch.r_G, batch.r_B)])
+    return packed(batch), x.T, tau.T, g, None if v_c is None else v_c.T
 
 
 def test_derivative_and_step_match_single(vehicles):
-    """Check the model on rows per vehicle against the matrix form, with current, W/B."""
-    coef = Coefficients(VehicleBatch.from_vehicles(vehicles))
+    """Check the compiled model per vehicle against the matrix form, with current, W/B."""
+    batch = VehicleBatch.from_vehicles(vehicles)
     rng = np.random.default_rng(1)
     for trial in range(8):
         x = rng.normal(size=(N, 12)) * np.array([5, 5, 5, 0.5, 0.5, 3, 2, .5, .5, .3, .3, .3])
@@ -111,9 +115,9 @@ def test_derivative_and_step_match_single(vehicles):
         td = rng.normal(size=(N, 6)) * 5.0 if trial % 3 == 0 else None
         W = rng.uniform(250.0, 350.0, size=N) if trial >= 6 else None
         B = 300.0 if trial >= 6 else None
-        xr, tr, g, vr = rows_model(coef, x, tau, v_c, td, W, B)
-        d = np.array(derivative(0.0, xr, coef, tr, g, vr)).T
-        x1 = np.array(rk4(derivative, 0.0, xr, 0.01, 2, coef, tr, g, vr)).T
+        K, xr, tr, g, vr = rows_model(batch, x, tau, v_c, td, W, B)
+        d = derivative_rows(0.0, K, xr, tr, g, vr).T
+        x1 = rk4_rows(0.0, K, xr, tr, g, vr, 0.01, 2).T
         for i, v in enumerate(vehicles):
             p = {'vehicle': v}
             if v_c is not None:
@@ -124,6 +128,11 @@ def test_derivative_and_step_match_single(vehicles):
                 p['W'], p['B'] = W[i], B
             assert_close(d[i], dynamics(0.0, x[i], tau[i], p))
             assert_close(x1[i], rk4_step(dynamics, 0.0, x[i], tau[i], p, 0.02, 2))
+            c = Coefficients(v)
+            g_i = (c.g_nominal if W is None else c.restoring_coefficients(W[i], B))
+            one = rk4(derivative, 0.0, x[i].tolist(), 0.01, 2, c, tr[:, i].tolist(), g_i,
+                      None if v_c is None else v_c[i].tolist())
+            assert np.array_equal(x1[i], one), 'compiled = plain Python, to the bit'
 
 
 def test_plant_matches_single_over_200_steps(vehicles):
@@ -149,17 +158,26 @@ def test_plant_matches_single_over_200_steps(vehicles):
 
 def test_singular_attitude_raises_or_marks_nan(vehicles):
     """Check 'raise' names the vehicle and 'nan' poisons only that vehicle."""
-    x = np.zeros((N, 12))
-    x[2, 4] = np.pi / 2
-    batch = VehicleBatch.from_vehicles(vehicles)
-    tau = np.zeros((6, N))
-    with pytest.raises(KinematicsError, match='vehicle 2'):
-        coef = Coefficients(batch)
-        derivative(0.0, x.T, coef, tau, coef.g_nominal)
-    coef = Coefficients(batch, singular='nan')
-    with np.errstate(invalid='ignore'):
-        d = np.array(derivative(0.0, x.T, coef, tau, coef.g_nominal)).T
-    assert np.all(np.isnan(d[2, 6:])) and np.all(np.isfinite(np.delete(d, 2, axis=0)))
+    eta0 = np.zeros((N, 6))
+    eta0[2, 4] = np.pi / 2
+    with pytest.raises(KinematicsError, match=r'theta = 1\.570796 .*vehicle 2 \(remus100_f'):
+        BatchPlant(vehicles, eta0)
+    for singular in ('raise', 'nan'):
+        batch = BatchPlant(vehicles, np.zeros(6), np.array([1.0, 0, 0, 0, 0.1, 0]), substeps=2,
+                           singular=singular)
+        batch.rows()[0][4, 2] = np.pi / 2  # the views of the state: vehicle 2 at 90 deg
+        before = batch.x
+        if singular == 'raise':
+            with pytest.raises(KinematicsError, match=r'1\.570796 .*vehicle 2 \(remus100_f'):
+                batch.step(np.zeros((N, 6)), 0.01)
+            assert np.array_equal(batch.x, before), 'a raising step changes no state'
+            continue
+        x, nu_dot = batch.step(np.zeros((N, 6)), 0.01)
+        assert np.all(np.isnan(x[2])) and np.all(np.isnan(nu_dot[2]))
+        assert np.all(np.isfinite(np.delete(x, 2, axis=0)))
+        assert np.all(np.isfinite(np.delete(nu_dot, 2, axis=0)))
+    with pytest.raises(ValueError, match='singular'):
+        BatchPlant(vehicles, singular='warn')
 
 
 def test_plant_runs_every_disturbance_like_single(vehicles):

@@ -17,7 +17,8 @@ Check the fast paths against the readable reference implementations they replace
 
 - `auv_sim.model.derivative` (the plant's one implementation, on floats) against the
   matrix-form oracle `auv_sim.vehicle.dynamics`, and its `auv_sim.integrators.rk4` step,
-  with ocean current, disturbance wrench and W/B overrides;
+  with ocean current, disturbance wrench and W/B overrides; the same compiled
+  (`auv_sim.fast`) against the plain Python, to the bit;
 - `auv_sim.simulator.Plant` against ``Plant(reference=True)``;
 - the float-level controllers against the matrix form of the law (the anchor of
   `auv_nn_control.bench.anchors`) and `desired_to_body` against ``np.linalg.solve``.
@@ -28,11 +29,11 @@ Check the fast paths against the readable reference implementations they replace
 from auv_nn_control.bench.anchors import anchor_desired_to_body, AnchorController
 from auv_nn_control.core.controllers import desired_to_body, make_controller
 from auv_nn_control.sim.scenario import load_scenario
-from auv_sim.batch import VehicleBatch
 from auv_sim.disturbances import OceanCurrent, WrenchPulse
 from auv_sim.integrators import rk4, rk4_step
 from auv_sim.kinematics import KinematicsError
-from auv_sim.model import Coefficients, derivative, ZERO
+from auv_sim.fast import derivative_rows, rk4_rows
+from auv_sim.model import Coefficients, derivative
 from auv_sim.simulator import Plant
 from auv_sim.vehicle import dynamics, list_vehicles, load_vehicle
 import numpy as np
@@ -193,26 +194,35 @@ def test_step_matches_rk4(name, substeps):
         assert_close(got, ref)
 
 
-def test_zero_entries_of_a_batch_are_skipped_and_dense_ones_kept():
-    """Check that entries zero for the whole batch become ZERO (no array operation)."""
-    def zeros(v):
-        return sum(k is ZERO for k in Coefficients(VehicleBatch.from_vehicles([v] * 3)).M_inv)
-
-    assert zeros(load_vehicle('bluerov2_heavy')) == 36 - 6  # diagonal M_inv
-    assert zeros(dense_vehicle()) == 0
-    row = np.arange(3.0)
-    assert ZERO * row is ZERO and row * ZERO is ZERO and row + ZERO is row
-    assert ZERO + row is row and row - ZERO is row and -ZERO is ZERO
-    assert 2.0 * ZERO + 1.5 == 1.5
+@pytest.mark.parametrize('name', VEHICLES)
+def test_compiled_model_is_the_python_model(name):
+    """Check the compiled derivative and step equal the plain Python ones, to the bit."""
+    v = get_vehicle(name)
+    c = Coefficients(v)
+    for x, tau, v_c, tau_dist, W, B in cases(3):
+        tau_l, g = model_inputs(c, tau, tau_dist, W, B)
+        vc = None if v_c is None else v_c.tolist()
+        args = (c.packed[None], x[:, None], np.array(tau_l)[:, None], np.array(g)[:, None],
+                None if v_c is None else v_c[:, None])
+        assert np.array_equal(derivative_rows(0.0, *args, parallel=False)[:, 0],
+                              derivative(0.0, x.tolist(), c, tau_l, g, vc))
+        assert np.array_equal(rk4_rows(0.0, *args, 0.01, 2)[:, 0],
+                              rk4(derivative, 0.0, x.tolist(), 0.01, 2, c, tau_l, g, vc))
 
 
 def test_singular_attitude_raises():
-    """Check the model raises the reference's KinematicsError at theta = pi/2."""
-    c = Coefficients(load_vehicle('remus100_prestero'))
+    """Check the model is NaN at theta = pi/2 and the Plant raises the KinematicsError."""
+    v = load_vehicle('remus100_prestero')
+    c = Coefficients(v)
     x = [0.0] * 12
     x[4] = np.pi / 2
-    with pytest.raises(KinematicsError):
-        derivative(0.0, x, c, [0.0] * 6, c.g_nominal)
+    assert all(np.isnan(derivative(0.0, x, c, [0.0] * 6, c.g_nominal)[6:]))
+    with pytest.raises(KinematicsError, match=r'singular at theta = 1\.570796 rad'):
+        Plant(v, eta0=x[:6])
+    plant = Plant(v, nu0=[1.0, 0, 0, 0, 0.1, 0])
+    plant.x[4] = np.pi / 2
+    with pytest.raises(KinematicsError, match=r'singular at theta = 1\.570796 rad'):
+        plant.step(np.zeros(6), 0.01)
     with pytest.raises(ValueError):
         rk4_step(dynamics, 0.0, np.zeros(12), np.zeros(6), {'vehicle': c}, 0.0)
 
