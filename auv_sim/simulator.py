@@ -50,8 +50,8 @@ class Plant:
 
     The state is integrated by `auv_sim.integrators.rk4` over `auv_sim.model.derivative`,
     compiled (`auv_sim.fast`, the kernels of `auv_sim.batch.BatchPlant` for one vehicle, in
-    this thread); ``reference=True`` uses the matrix-form `auv_sim.vehicle.dynamics` instead (slow; the
-    independent check of the tests and the bench's anchor).  Both agree to rounding.
+    this thread); ``reference=True`` uses the matrix-form `auv_sim.vehicle.dynamics` instead
+    (slow; the independent check of the tests and the bench's anchor).  Both agree to rounding.
 
     ``eta0``, ``nu0``: initial pose (m, rad) and body velocity (m/s, rad/s); ``pulses``:
     external body wrenches; ``substeps``: RK4 sub-steps per step; ``effectiveness``: per DOF

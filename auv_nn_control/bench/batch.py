@@ -13,36 +13,42 @@
 # limitations under the License.
 
 """
-Batched plant rows of ``auv-nn bench``, on one core and on all, and the machine's peak.
+Batched plant rows of ``auv-nn bench``, on one thread and on all, and the machine's peak.
 
-The batch is `auv_sim.model.derivative` on rows of N vehicles (the code `BatchPlant` runs),
-stepped by `auv_sim.integrators.rk4`.  The vehicles differ (the shipped REMUS 100 sets with
-masses spread by 10 %).  At N = 1000 the same batch is also split into one chunk per core,
-each chunk stepped in its own process from a common start time (the row value is all
-vehicle-steps over the span from the first start to the last end).  The batched closed loop
-(`auv_nn_control.sim.simulation.run_batch`: `BatchPlant`, `BatchController` lpnn with
-adaptation, `closed_loop`) is timed at N = 1000 against the single-vehicle `run`.
+The batch is `auv_sim.model.derivative` stepped by `auv_sim.integrators.rk4`, compiled and
+looped over N vehicles by `auv_sim.fast.rk4_rows` (the code `BatchPlant` runs), on numba's
+threads (all cores) and on one thread (the per-core figure).  The vehicles differ (the
+shipped REMUS 100 sets with masses spread by 10 %).  The anchor is the independent
+matrix-form reference, `auv_sim.vehicle.dynamics` stepped by `auv_sim.integrators.rk4_step`,
+one vehicle at a time.  At N = 1000 the same batch is also split into one chunk per core,
+each chunk stepped on one thread in its own process from a common start time (the row value
+is all vehicle-steps over the span from the first start to the last end).  The batched
+closed loop (`auv_nn_control.sim.simulation.run_batch`: `BatchPlant`, `BatchController` lpnn
+with adaptation, `closed_loop`) is timed at N = 1000 against the single-vehicle `run`.
 
-`bench_peak` measures what bounds that: numpy's matmul (BLAS) and elementwise multiply rates,
-and the elementwise calls of one batched step, counted by running it on a row type that
-counts its ufunc calls (`count_ops`).  Two limits follow for one core: the numpy calls alone
-(the step's calls at the measured per-call rate at N = 1000, no Python in between) and a
-compiled kernel at the matmul peak (each call one flop per vehicle, sin/cos 20 flops).
+`bench_peak` measures what bounds that: numpy's matmul (BLAS) rate and the arithmetic of one
+vehicle's RK4 step, counted by running the derivative on floats that count their operations
+(`count_ops`); a compiled kernel at the matmul peak (each operation one flop, sin/cos 20
+flops) is the limit of one core.
 """
 
 import collections
 from concurrent.futures import ProcessPoolExecutor
+import math
 import multiprocessing
 import os
 import statistics
 import time
-from typing import Dict, List
+from typing import Dict, List, Optional
+from unittest import mock
 
 from auv_nn_control.bench.rows import rate, row
+from auv_sim import model
 from auv_sim.batch import VehicleBatch
-from auv_sim.integrators import rk4
-from auv_sim.model import Coefficients, derivative
-from auv_sim.vehicle import load_vehicle
+from auv_sim.fast import rk4_rows, threads
+from auv_sim.integrators import rk4_step
+from auv_sim.model import Coefficients, derivative, packed, restoring_coefficients
+from auv_sim.vehicle import dynamics, load_vehicle
 import numpy as np
 
 __all__ = ['bench_batch', 'bench_peak', 'closed_loop_row', 'cores', 'count_ops', 'parallel_row']
@@ -51,25 +57,28 @@ X0 = (0.0, 0.0, 0.0, 0.05, 0.1, 0.2, 2.5, 0.1, 0.05, 0.01, 0.02, 0.03)
 TAU = (20.0, 0.0, 0.0, 0.0, 2.0, 1.0)
 #: RK4 steps per repeat in quick mode, per N (4x in a full run).
 CALLS = {1: 500, 100: 50, 1000: 20}
-#: Elementwise calls per RK4 step outside the four derivatives: three ``x + a k`` (2 calls),
-#: ``k1 + 2 k2 + 2 k3 + k4`` (5) and the last ``x + h/6 k`` (2), each on the 12 state rows.
-RK4_ROW_OPS = 12 * (3 * 2 + 5 + 2)
+#: Operations per RK4 step outside the four derivatives: three ``x + a k`` (2 each),
+#: ``k1 + 2 k2 + 2 k3 + k4`` (5) and the last ``x + h/6 k`` (2), on the 12 components.
+RK4_OPS = 12 * (3 * 2 + 5 + 2)
 TRIG_FLOPS = 20
 
 
 def batch_inputs(first: int, n: int, total: int):
-    """Return (Coefficients, states, wrenches) of vehicles first..first+n-1 of ``total``."""
+    """Return (packed models, states, wrenches, g) of vehicles first..first+n-1 of ``total``."""
     base = [load_vehicle(name) for name in ('remus100_prestero', 'remus100_prestero_neutral')]
     vs = [base[i % 2].replace(mass=base[i % 2].mass * (1.0 + 0.1 * i / total))
           for i in range(first, first + n)]
-    return (Coefficients(VehicleBatch.from_vehicles(vs)),
-            np.repeat(np.array(X0)[:, None], n, axis=1),
-            np.repeat(np.array(TAU)[:, None], n, axis=1))
+    b = VehicleBatch.from_vehicles(vs)
+    return (packed(b), np.repeat(np.array(X0)[:, None], n, axis=1),
+            np.repeat(np.array(TAU)[:, None], n, axis=1),
+            np.array(restoring_coefficients(b.W, b.B, b.r_G, b.r_B)))
 
 
-def _batch_rate(batch, xs, F, calls: int) -> float:
-    """Return RK4 steps/s of one batch (times N: vehicle-steps/s)."""
-    return rate(lambda: rk4(derivative, 0.0, xs, 0.001, 1, batch, F, batch.g_nominal), calls)
+def _batch_rate(K, xs, F, g, calls: int, n_threads: Optional[int] = None) -> float:
+    """Return RK4 steps/s of one batch (times N: vehicle-steps/s) on ``n_threads``."""
+    with threads(n_threads):
+        rk4_rows(0.0, K, xs, F, g, None, 0.001, 1)  # compiled or loaded from the cache
+        return rate(lambda: rk4_rows(0.0, K, xs, F, g, None, 0.001, 1), calls)
 
 
 _CHUNKS: Dict[tuple, tuple] = {}
@@ -80,11 +89,11 @@ def _chunk_run(first: int, n: int, total: int, calls: int, start_at: float) -> t
     key = (first, n, total)
     if key not in _CHUNKS:
         _CHUNKS[key] = batch_inputs(first, n, total)
-    batch, xs, F = _CHUNKS[key]
+    inputs = _CHUNKS[key]
     while time.monotonic() < start_at:
         time.sleep(0.001)
     t0, c0 = time.monotonic(), time.process_time()
-    _batch_rate(batch, xs, F, calls)
+    _batch_rate(*inputs, calls, n_threads=1)
     return t0, time.monotonic(), time.process_time() - c0
 
 
@@ -106,7 +115,7 @@ def _parallel_rate(pool, total: int, workers: int, calls: int, warm: bool = Fals
 
 
 def parallel_row(quick: bool, repeats: int, total: int = 1000) -> dict:
-    """N = ``total`` split over one process per core, against the same N in this process."""
+    """N = ``total`` split over one process per core (one thread each), against one process."""
     workers = cores()
     calls = CALLS.get(total, 20) * (2 if quick else 8)
     single = batch_inputs(0, total, total)
@@ -122,30 +131,40 @@ def parallel_row(quick: bool, repeats: int, total: int = 1000) -> dict:
             vals.append(wall)
             cpu.append(per_cpu)
     value = statistics.median(vals)
-    return row(f'batched plant RK4 step, N = {total}, {workers} processes', 'vehicle-steps/s',
-               vals, anch, '>= 2000000', value >= 2e6, per_core=value / workers,
+    return row(f'batched plant RK4 step, N = {total}, {workers} processes x 1 thread',
+               'vehicle-steps/s', vals, anch, per_core=value / workers,
                per_cpu_second=statistics.median(cpu),
                anchor_per_cpu_second=statistics.median(anch_cpu),
-               anchor_note=f'N = {total} in one process')
+               anchor_note=f'N = {total} in one process, on all its threads')
 
 
 def bench_batch(quick: bool = False) -> List[dict]:
-    """Return the batched RK4 step at N = 1, 100, 1000 and on all cores, vehicle-steps/s."""
-    coef = Coefficients(load_vehicle('remus100_prestero'))
-    x_list, tau_list = list(X0), list(TAU)
+    """Return the batched RK4 step at N = 1, 100, 1000 (all threads, and one), vehicle-steps/s."""
+    v = load_vehicle('remus100_prestero')
+    params = {'vehicle': v}
+    x0, tau = np.array(X0), np.array(TAU)
     repeats = 3 if quick else 5
     rows = []
-    for n in (1, 100, 1000):
+    for n, n_threads in ((1, None), (100, None), (1000, None), (1000, 1)):
         batch = batch_inputs(0, n, n)
-        calls = CALLS[n] * (1 if quick else 4)
+        calls = CALLS[n] * (10 if quick else 40)
         vals, anch = [], []
         for _ in range(repeats):
-            anch.append(rate(lambda: rk4(derivative, 0.0, x_list, 0.001, 1, coef, tau_list,
-                                         coef.g_nominal), 2000))
-            vals.append(n * _batch_rate(*batch, calls))
-        rows.append(row(f'batched plant RK4 step, N = {n}', 'vehicle-steps/s', vals, anch,
-                        anchor_note='single-vehicle path (floats)'))
+            anch.append(rate(lambda: rk4_step(dynamics, 0.0, x0, tau, params, 0.001), 300))
+            vals.append(n * _batch_rate(*batch, calls, n_threads))
+        label = f'{n_threads} thread' if n_threads else f'{threading_cores()} threads'
+        goal = {'goal': '>= 2000000', 'met': statistics.median(vals) >= 2e6} if (
+            n == 1000 and n_threads is None) else {}
+        rows.append(row(f'batched plant RK4 step, N = {n}, {label}', 'vehicle-steps/s', vals,
+                        anch, anchor_note='matrix-form reference (vehicle.dynamics, rk4_step), '
+                        'one vehicle', **goal))
     return rows + [parallel_row(quick, repeats), closed_loop_row(quick, repeats)]
+
+
+def threading_cores() -> int:
+    """Return the threads the batch runs on by default (numba's)."""
+    import numba
+    return numba.get_num_threads()
 
 
 def closed_loop_row(quick: bool, repeats: int, n: int = 1000) -> dict:
@@ -182,23 +201,51 @@ def closed_loop_row(quick: bool, repeats: int, n: int = 1000) -> dict:
                'beyond a shorter one, without the set-up')
 
 
-class _Counted(np.ndarray):
-    """A row that counts the ufunc calls made with it."""
+class _Counted(float):
+    """A float that counts the arithmetic made with it (its results are counted floats)."""
 
     calls: collections.Counter = collections.Counter()
 
-    def __array_ufunc__(self, ufunc, method, *inputs, **kwargs):
-        _Counted.calls[ufunc.__name__] += 1
-        args = [i.view(np.ndarray) if isinstance(i, _Counted) else i for i in inputs]
-        out = getattr(ufunc, method)(*args, **kwargs)
-        return out.view(_Counted) if isinstance(out, np.ndarray) else out
+
+def _counting(name: str):
+    """Return the counted form of the float method ``name`` (``x * y`` and ``y * x``: mul)."""
+    op, key = getattr(float, name), name.strip('_')
+    key = key[1:] if key in ('radd', 'rsub', 'rmul', 'rtruediv') else key
+
+    def counted(self, *other):
+        _Counted.calls[key] += 1
+        return _Counted(op(self, *other))
+    return counted
 
 
-def count_ops(n: int = 1000) -> Dict[str, int]:
-    """Return the elementwise calls of one batched derivative, by ufunc name."""
-    batch, xs, F = batch_inputs(0, n, n)
+for _name in ('__add__', '__radd__', '__sub__', '__rsub__', '__mul__', '__rmul__',
+              '__truediv__', '__rtruediv__', '__neg__', '__abs__'):
+    setattr(_Counted, _name, _counting(_name))
+
+
+class _CountingMath:
+    """The ``math`` functions the model calls, counting sin and cos."""
+
+    nan = float('nan')
+
+    @staticmethod
+    def sin(a):
+        _Counted.calls['sin'] += 1
+        return _Counted(math.sin(a))
+
+    @staticmethod
+    def cos(a):
+        _Counted.calls['cos'] += 1
+        return _Counted(math.cos(a))
+
+
+def count_ops(n: int = 1) -> Dict[str, int]:
+    """Return the operations of one vehicle's derivative, by name (``n`` ignored: per vehicle)."""
+    coef = Coefficients(load_vehicle('remus100_prestero'))
     _Counted.calls = collections.Counter()
-    derivative(0.0, list(xs.view(_Counted)), batch, list(F.view(_Counted)), batch.g_nominal)
+    with mock.patch.object(model, 'math', _CountingMath):
+        derivative(0.0, [_Counted(a) for a in X0], coef, [_Counted(a) for a in TAU],
+                   coef.g_nominal)
     return dict(_Counted.calls)
 
 
@@ -208,7 +255,7 @@ def _best(fn, calls: int, repeats: int) -> float:
 
 
 def bench_peak(quick: bool = False) -> List[dict]:
-    """Return the machine's numpy peak and the per-core limits of the batched step."""
+    """Return the machine's numpy peak and the per-core limit of the batched step."""
     repeats = 3 if quick else 5
     rng = np.random.default_rng(0)
     A, B = rng.standard_normal((2, 1000, 1000))
@@ -222,17 +269,13 @@ def bench_peak(quick: bool = False) -> List[dict]:
     ops = count_ops()
     trig = ops.get('sin', 0) + ops.get('cos', 0)
     arith = sum(ops.values()) - trig
-    calls_step = 4 * arith + RK4_ROW_OPS
-    t_step = calls_step * t_mul + 4 * trig * t_sin                 # numpy calls alone, N = 1000
-    flops = calls_step + 4 * trig * TRIG_FLOPS
+    flops = 4 * arith + RK4_OPS + 4 * trig * TRIG_FLOPS
     per_core = matmul / workers
     extra = {'calls_per_derivative': ops, 'elementwise_n1000_gflops': 1e3 / t_mul / 1e9,
              'elementwise_n100000_gflops': 1e5 / t_big / 1e9, 'sin_n1000_per_s': 1e3 / t_sin,
              'matmul_all_cores_gflops': matmul, 'flops_per_vehicle_step': flops}
     return [
         row('numpy matmul 1000 x 1000 (BLAS), per core', 'GFLOP/s', [per_core], **extra),
-        row('limit: batched RK4 step, N = 1000, one core, numpy calls alone',
-            'vehicle-steps/s', [1000.0 / t_step], calls_per_vehicle_step=calls_step),
         row('limit: batched RK4 step, one core, compiled at the matmul peak',
             'vehicle-steps/s', [per_core * 1e9 / flops], flops_per_vehicle_step=flops),
     ]

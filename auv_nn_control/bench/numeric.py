@@ -21,7 +21,8 @@ anchors (`auv_nn_control.bench.anchors`) are plain numpy implementations of the 
 computation:
 
 - plant: `auv_sim.vehicle.dynamics` + `auv_sim.integrators.rk4_step` (matrices built each
-  call), against `auv_sim.model.derivative` on floats and `auv_sim.simulator.Plant`;
+  call), against `auv_sim.model.derivative` compiled (`auv_sim.fast`) and as plain Python,
+  and `auv_sim.simulator.Plant`;
 - controllers: `AnchorController`, the law written with 6x6 ``J``/``J_dot`` matrices,
   ``np.linalg.solve`` and ``np.outer``;
 - closed loop: the sequence of `auv_nn_control.sim.simulation.run` with both anchors;
@@ -52,6 +53,7 @@ from auv_nn_control.core.adaptation import AdaptationConfig
 from auv_nn_control.core.controllers import desired_to_body, make_controller
 from auv_nn_control.sim.scenario import load_scenario
 from auv_nn_control.sim.simulation import build_plant, run
+from auv_sim.fast import rk4_rows
 from auv_sim.integrators import rk4, rk4_step
 from auv_sim.model import Coefficients, derivative
 from auv_sim.simulator import Plant
@@ -101,20 +103,24 @@ def bench_plant(quick: bool = False) -> List[dict]:
     params = {'vehicle': v}
     coef = Coefficients(v)
     x_list, tau_list = list(X0), list(TAU)
+    col = (coef.packed[None], x0[:, None], tau[:, None], np.array(coef.g_nominal)[:, None],
+           None, 0.001, 1)
     plant = Plant(v, x0[:6], x0[6:])
     repeats, n = (3, 3000) if quick else (5, 10000)
-    anch, vals, pl = [], [], []
+    anch, vals, py, pl = [], [], [], []
     for _ in range(repeats):
         anch.append(rate(lambda: rk4_step(dynamics, 0.0, x0, tau, params, 0.001), n))
-        vals.append(rate(lambda: rk4(derivative, 0.0, x_list, 0.001, 1, coef, tau_list,
-                                     coef.g_nominal), n))
+        vals.append(rate(lambda: rk4_rows(0.0, *col, parallel=False), n))
+        py.append(rate(lambda: rk4(derivative, 0.0, x_list, 0.001, 1, coef, tau_list,
+                                   coef.g_nominal), n))
         plant.reset()
         pl.append(rate(lambda: plant.step(tau, 0.001), n))
     ratio = statistics.median(vals) / statistics.median(anch)
     fast = statistics.median(vals)
     return [
-        row('plant RK4 step (model.derivative)', 'steps/s', vals, anch, '>= 3x and >= 15000',
-            ratio >= 3.0 and fast >= 15000.0),
+        row('plant RK4 step (model.derivative, compiled)', 'steps/s', vals, anch,
+            '>= 3x and >= 15000', ratio >= 3.0 and fast >= 15000.0),
+        row('plant RK4 step (the same source as plain Python)', 'steps/s', py, anch),
         row('Plant.step (limits, RK4, nu_dot)', 'steps/s', pl, anch),
     ]
 

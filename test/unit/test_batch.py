@@ -30,9 +30,9 @@ from auv_nn_control.sim.scenario import load_scenario
 from auv_nn_control.sim.simulation import build_plant, metrics, run, run_batch
 from auv_sim.batch import BatchError, BatchPlant, VehicleBatch
 from auv_sim.disturbances import OceanCurrent, parse_events, WrenchPulse
+from auv_sim.fast import derivative_rows, rk4_rows
 from auv_sim.integrators import rk4, rk4_step
 from auv_sim.kinematics import KinematicsError
-from auv_sim.fast import derivative_rows, rk4_rows
 from auv_sim.model import Coefficients, derivative, packed, restoring_coefficients
 from auv_sim.simulator import Plant
 from auv_sim.vehicle import dynamics, load_vehicle
@@ -329,3 +329,52 @@ def test_run_batch_flags_unbounded_and_checks_inputs(vehicles):
     r = run(noisy, plant=build_plant(noisy, vehicles[0]))
     for i in range(2):
         assert_close(res.rms[i], metrics(r)['rms'], 1e-12)
+
+
+def test_compiled_batch_of_perturbed_vehicles_matches_reference_on_any_thread_count():
+    """
+    Check BatchPlant on 1 and 2 threads against the matrix-form reference Plant per vehicle.
+
+    Twelve perturbed vehicles (mass, damping, added mass spread), a Gauss-Markov current, a
+    wrench pulse and a payload drop: the thread count changes no bit, and every vehicle
+    follows ``Plant(reference=True)`` (`auv_sim.vehicle.dynamics`) to 1e-12.
+    """
+    rng = np.random.default_rng(11)
+    base = load_vehicle('remus100_prestero')
+    vs = [base.replace(mass=base.mass * (1 + 0.1 * rng.normal()),
+                       D_L=base.D_L * rng.uniform(0.8, 1.2, 6),
+                       Q=base.Q * rng.uniform(0.8, 1.2, (6, 6)))
+          for _ in range(12)]
+    eta0, nu0 = rng.normal(size=(12, 6)) * 0.2, rng.normal(size=(12, 6)) * 0.3
+    v_c = rng.normal(size=(12, 3)) * 0.3
+    pulse = WrenchPulse(0.01, 0.04, (5.0, 1.0, 2.0, 0.1, 0.5, 0.2))
+    events = parse_events([{'type': 'buoyancy_change', 't': 0.05, 'delta_W': -4.0}])
+    seeds = list(range(12))
+
+    def batch(n_threads):
+        return BatchPlant(vs, eta0, nu0, substeps=2, pulses=[pulse], events=events,
+                          current=OceanCurrent(v_c, 0.05, 5.0, seeds), threads=n_threads)
+
+    one, two = batch(1), batch(2)
+    refs = [Plant(v, eta0[i], nu0[i], current=OceanCurrent(v_c[i], 0.05, 5.0, seeds[i]),
+                  pulses=[pulse], events=events, substeps=2, reference=True)
+            for i, v in enumerate(vs)]
+    for _ in range(60):
+        tau = rng.normal(size=(12, 6)) * 100.0
+        x1, nd1 = one.step(tau, 0.002)
+        x2, nd2 = two.step(tau, 0.002)
+        assert np.array_equal(x1, x2) and np.array_equal(nd1, nd2)
+        for i, p in enumerate(refs):
+            xi, ndi = p.step(tau[i], 0.002)
+            assert_close(x2[i], xi)
+            assert_close(nd2[i], ndi, 1e-10)
+    assert_close(two.W, [v.W - 4.0 for v in vs])
+
+
+def test_kernels_are_keyed_on_the_model_sources():
+    """Check the compiled kernels hold the hash of the model's sources (numba's cache key)."""
+    from auv_sim import fast
+    for kernels in fast._KERNELS.values():
+        for kernel in kernels:
+            cells = [c.cell_contents for c in kernel.py_func.__closure__]
+            assert any(isinstance(c, str) and c.startswith(fast.SOURCES) for c in cells)

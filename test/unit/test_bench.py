@@ -68,22 +68,23 @@ def test_batch_split_over_processes_counts_every_vehicle_step():
     from auv_nn_control.bench import batch
     r = batch.parallel_row(True, repeats=1, total=40)
     workers = batch.cores()
-    assert r['row'].endswith(f'N = 40, {workers} processes') and r['met'] is False
+    assert r['row'].endswith(f'N = 40, {workers} processes x 1 thread')
     assert r['value'] > 0.0 and r['anchor'] > 0.0
     assert r['per_core'] == pytest.approx(r['value'] / workers)
     assert r['per_cpu_second'] > 0.0 and r['anchor_per_cpu_second'] > 0.0
 
 
 def test_peak_rows_and_counted_step():
-    """Check that the counted derivative has the six trig calls and the limits follow."""
+    """Check that the counted derivative has the six trig calls and the limit follows."""
     from auv_nn_control.bench import batch
-    ops = batch.count_ops(10)
-    assert ops['sin'] == 3 and ops['cos'] == 3 and ops['multiply'] > 36
-    peak, numpy_limit, compiled = batch.bench_peak(True)
+    ops = batch.count_ops()
+    assert ops['sin'] == 3 and ops['cos'] == 3 and ops['mul'] > 3 * 36 and ops['add'] > 100
+    assert ops['abs'] == 6, 'the quadratic damping: |nu_r| nu_r'
+    peak, compiled = batch.bench_peak(True)
     flops = compiled['flops_per_vehicle_step']
-    assert flops == peak['flops_per_vehicle_step'] > numpy_limit['calls_per_vehicle_step']
+    assert flops == peak['flops_per_vehicle_step'] == (
+        4 * (sum(ops.values()) - 6) + batch.RK4_OPS + 4 * 6 * batch.TRIG_FLOPS)
     assert compiled['value'] == pytest.approx(peak['value'] * 1e9 / flops)
-    assert numpy_limit['value'] > 0.0
 
 
 def test_batched_closed_loop_row_times_the_steps():

@@ -30,9 +30,9 @@ from auv_nn_control.bench.anchors import anchor_desired_to_body, AnchorControlle
 from auv_nn_control.core.controllers import desired_to_body, make_controller
 from auv_nn_control.sim.scenario import load_scenario
 from auv_sim.disturbances import OceanCurrent, WrenchPulse
+from auv_sim.fast import derivative_rows, rk4_rows
 from auv_sim.integrators import rk4, rk4_step
 from auv_sim.kinematics import KinematicsError
-from auv_sim.fast import derivative_rows, rk4_rows
 from auv_sim.model import Coefficients, derivative
 from auv_sim.simulator import Plant
 from auv_sim.vehicle import dynamics, list_vehicles, load_vehicle
