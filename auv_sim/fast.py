@@ -49,7 +49,7 @@ from numba.core import types
 from numba.extending import intrinsic, overload, register_jitable
 import numpy as np
 
-__all__ = ['SOURCES', 'derivative_rows', 'rk4_rows', 'step_error', 'threads']
+__all__ = ['SOURCES', 'derivative_rows', 'rk4_rows', 'step_error', 'threads', 'warm']
 
 for _fn in (kinematics.rotation, kinematics.frame_of, kinematics.j_times, kinematics.singular,
             model.mat6, model.coriolis, model.restoring, model.damping, model.derivative,
@@ -247,3 +247,19 @@ def threads(n: Optional[int]):
         yield
     finally:
         numba.set_num_threads(before)
+
+
+def warm() -> None:
+    """
+    Compile the kernels, or load them from numba's cache: the first use costs no more.
+
+    A cold compile takes some 15 s (both loops, serial and parallel); a load from the cache
+    a fraction of a second.  Processes that start many plants (tests, Monte Carlo workers)
+    call it first, so the cache is written once.
+    """
+    K = np.zeros((1, model.PACKED))
+    K[0, 108:144] = np.eye(6).ravel()  # M_inv = I
+    x, tau, g = np.zeros((12, 1)), np.zeros((6, 1)), np.zeros((4, 1))
+    for parallel in (False, True):
+        rk4_rows(0.0, K, x, tau, g, None, 0.01, 1, parallel)
+        derivative_rows(0.0, K, x, tau, g, None, parallel)

@@ -16,7 +16,9 @@
 Shared pytest set-up: keep ROS 2 discovery on this machine and on a per-run domain.
 
 The variables are set at import time, before any test module imports rclpy, so nodes created
-in-process and subprocesses started with the ``ros_env`` fixture see the same settings.
+in-process and subprocesses started with the ``ros_env`` fixture see the same settings.  The
+plant's compiled kernels are loaded (or compiled and cached) once per session, before any test
+starts a plant node in a subprocess that would otherwise compile them itself.
 """
 
 import os
@@ -26,6 +28,13 @@ import pytest
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 # Domain IDs 1..101 are valid on every platform; 0 is the default that other runs share.
 os.environ.setdefault('ROS_DOMAIN_ID', str(1 + os.getpid() % 101))
+
+
+@pytest.fixture(scope='session', autouse=True)
+def compiled_plant() -> None:
+    """Compile the plant's kernels or load them from numba's cache (`auv_sim.fast.warm`)."""
+    from auv_sim.fast import warm
+    warm()
 
 
 @pytest.fixture
