@@ -47,6 +47,13 @@ import numpy as np
 
 __all__ = ['BatchPlantIO', 'SinglePlantIO', 'BatchStats', 'closed_loop']
 
+#: Threads of the batched plant in a closed loop.  The plant is a tenth of a closed-loop step
+#: (the controller's numpy is the rest, in this thread); on a shared machine a second thread
+#: waits for a core at every step and the loop runs 1x to 4x slower, on one thread it runs as
+#: fast as with two when the cores are idle (BENCHMARKS.md).  Monte Carlo workers are
+#: processes: one thread each.
+PLANT_THREADS = 1
+
 
 def closed_loop(plant, control: Callable, trajectory, dt: float, steps: int,
                 supervisor: Supervisor, observe: Callable,
@@ -196,7 +203,8 @@ class BatchPlantIO:
         self.n = n = len(vehicles)
         self.plant = BatchPlant(VehicleBatch.from_vehicles(vehicles), eta0, nu0,
                                 substeps=substeps, singular='nan', effectiveness=effectiveness,
-                                current=current, pulses=pulses, events=events)
+                                current=current, pulses=pulses, events=events,
+                                threads=PLANT_THREADS)
         self.zero = np.zeros((6, n))
         self.dropouts = any(e.kind == 'sensor_dropout' for e in self.plant.schedule.events)
         self.noise = noise if noise is not None and noise.active else None
