@@ -30,8 +30,8 @@ from typing import Optional, Sequence, Tuple, Union
 
 from auv_sim.arrays import freeze_rows
 from auv_sim.disturbances import Event, OceanCurrent, Schedule, WrenchPulse
-from auv_sim.fast import derivative_rows, rk4_rows, step_error, threads
-from auv_sim.model import packed, restoring_coefficients
+from auv_sim.fast import derivative_rows, rk4_rows, threads
+from auv_sim.model import packed, restoring_coefficients, step_error
 from auv_sim.vehicle import Vehicle
 import numpy as np
 

@@ -25,8 +25,8 @@ vehicles, in parallel (``numba.prange``, on ``threads`` threads or numba's defau
 or ``NUMBA_NUM_THREADS``) or, for one vehicle, in this thread; each vehicle is computed on
 its own, so the result does not depend on the number of threads.
 
-At a singular attitude the model gives NaN; `step_error` finds the `KinematicsError` the
-vehicle's step meets by running it again as plain Python, stage by stage.
+At a singular attitude the model gives NaN; `auv_sim.model.step_error` finds the
+`KinematicsError` the vehicle's step meets by running it again as plain Python.
 
 The machine code is cached on disk (numba's ``cache=True``: ``__pycache__`` beside this file,
 or the user's cache directory, or ``NUMBA_CACHE_DIR``).  numba keys the cache on this file
@@ -36,20 +36,18 @@ the model recompiles them.
 
 import contextlib
 import hashlib
-import math
 from pathlib import Path
 from typing import Optional
 
 from auv_sim import integrators, kinematics, model
 from auv_sim.integrators import rk4
-from auv_sim.kinematics import singular, singular_error
-from auv_sim.model import derivative, Model, model_of
+from auv_sim.model import derivative, Model
 import numba
 from numba.core import types
 from numba.extending import intrinsic, overload, register_jitable
 import numpy as np
 
-__all__ = ['SOURCES', 'derivative_rows', 'rk4_rows', 'step_error', 'threads', 'warm']
+__all__ = ['SOURCES', 'derivative_rows', 'rk4_rows', 'threads', 'warm']
 
 for _fn in (kinematics.rotation, kinematics.frame_of, kinematics.j_times, kinematics.singular,
             model.mat6, model.coriolis, model.restoring, model.damping, model.derivative,
@@ -206,33 +204,6 @@ def derivative_rows(t: float, K: np.ndarray, x: np.ndarray, tau: np.ndarray, g: 
     _KERNELS[parallel][1](float(t), _f64(K), x, _f64(tau), _f64(g),
                           _NO_CURRENT if v_c is None else _f64(v_c), v_c is not None, out)
     return out
-
-
-def step_error(x, K, tau, g, v_c, h: float, substeps: int,
-               where: str = '') -> Optional[kinematics.KinematicsError]:
-    """
-    Return the `KinematicsError` one vehicle's RK4 step meets, or None if it meets none.
-
-    The step (``substeps`` of ``h``; ``substeps = 0``: the derivative at ``x`` alone) runs
-    again as plain Python on this vehicle's column (``x`` (12,), ``K`` (222,), ``tau`` (6,),
-    ``g`` (4,), ``v_c`` (3,) or None), checking the attitude of every stage; ``where`` ends
-    the message (which vehicle).
-    """
-    def checked(t, xs, *args):
-        if singular(math.cos(xs[4])):
-            raise singular_error(xs[4], where)
-        return derivative(t, xs, *args)
-
-    args = (model_of(np.asarray(K, dtype=float).tolist()), list(tau), list(g),
-            None if v_c is None else list(v_c))
-    try:
-        if substeps:
-            rk4(checked, 0.0, list(x), h, substeps, *args)
-        else:
-            checked(0.0, list(x), *args)
-    except kinematics.KinematicsError as err:
-        return err
-    return None
 
 
 @contextlib.contextmanager

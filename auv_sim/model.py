@@ -26,7 +26,7 @@ floats each) and compiled by numba (`auv_sim.fast`: there the coefficients are `
 of one packed row of `packed`, and a batch loops over its vehicles, one packed row each), so
 the single vehicle (`auv_sim.simulator.Plant`) and the batch (`auv_sim.batch.BatchPlant`)
 run the same code.  A singular attitude (``|cos theta| < COS_THETA_MIN``) makes the
-derivative NaN; the callers raise the `KinematicsError` (`auv_sim.fast.step_error`).
+derivative NaN; the callers raise the `KinematicsError` (`step_error`).
 
 `auv_sim.vehicle.dynamics` is the independent matrix-form reference the tests compare this
 module against; the plant never runs it.
@@ -35,11 +35,12 @@ module against; the plant never runs it.
 import math
 from typing import NamedTuple, Optional, Sequence
 
-from auv_sim.kinematics import frame_of, j_times, singular
+from auv_sim.integrators import rk4
+from auv_sim.kinematics import frame_of, j_times, KinematicsError, singular, singular_error
 import numpy as np
 
 __all__ = ['Coefficients', 'Model', 'PACKED', 'coriolis', 'damping', 'derivative', 'mat6',
-           'model_of', 'packed', 'restoring', 'restoring_coefficients']
+           'model_of', 'packed', 'restoring', 'restoring_coefficients', 'step_error']
 
 
 def mat6(K: Sequence, x: Sequence) -> tuple:
@@ -214,3 +215,30 @@ def derivative(t: float, x: Sequence, c: Model, tau: Sequence, g: Sequence,
     return j_times(f, nu) + mat6(c.M_inv, (t0 - k0 - g0 + h0, t1 - k1 - g1 + h1,
                                            t2 - k2 - g2 + h2, t3 - k3 - g3 + h3,
                                            t4 - k4 - g4 + h4, t5 - k5 - g5 + h5))
+
+
+def step_error(x, K, tau, g, v_c, h: float, substeps: int,
+               where: str = '') -> Optional[KinematicsError]:
+    """
+    Return the `KinematicsError` one vehicle's RK4 step meets, or None if it meets none.
+
+    The step (``substeps`` of ``h``; ``substeps = 0``: the derivative at ``x`` alone) runs
+    again as plain Python (``x`` (12,), ``K`` (222,) its `packed` row, ``tau`` (6,), ``g``
+    (4,), ``v_c`` (3,) or None), checking the attitude of every stage; ``where`` ends the
+    message (which vehicle).  The model itself only gives NaN there (`derivative`).
+    """
+    def checked(t, xs, *args):
+        if singular(math.cos(xs[4])):
+            raise singular_error(xs[4], where)
+        return derivative(t, xs, *args)
+
+    args = (model_of(np.asarray(K, dtype=float).tolist()), list(tau), list(g),
+            None if v_c is None else list(v_c))
+    try:
+        if substeps:
+            rk4(checked, 0.0, list(x), h, substeps, *args)
+        else:
+            checked(0.0, list(x), *args)
+    except KinematicsError as err:
+        return err
+    return None

@@ -25,9 +25,8 @@ import math
 from typing import Optional, Sequence
 
 from auv_sim.disturbances import Event, OceanCurrent, Schedule, WrenchPulse
-from auv_sim.fast import derivative_rows, rk4_rows, step_error
-from auv_sim.integrators import rk4_step
-from auv_sim.model import Coefficients
+from auv_sim.integrators import rk4, rk4_step
+from auv_sim.model import Coefficients, derivative, step_error
 from auv_sim.vehicle import dynamics, Vehicle
 import numpy as np
 
@@ -50,8 +49,11 @@ class Plant:
 
     The state is integrated by `auv_sim.integrators.rk4` over `auv_sim.model.derivative`,
     compiled (`auv_sim.fast`, the kernels of `auv_sim.batch.BatchPlant` for one vehicle, in
-    this thread); ``reference=True`` uses the matrix-form `auv_sim.vehicle.dynamics` instead
-    (slow; the independent check of the tests and the bench's anchor).  Both agree to rounding.
+    this thread) or, ``compiled=False``, the same source as plain Python (the result is the
+    same to the bit; without numba's import, about 0.35 s and 110 MiB per process, for the
+    ROS plant node, which the messaging bounds); ``reference=True`` uses the matrix-form
+    `auv_sim.vehicle.dynamics` instead (slow; the independent check of the tests and the
+    bench's anchor).  Both agree to rounding.
 
     ``eta0``, ``nu0``: initial pose (m, rad) and body velocity (m/s, rad/s); ``pulses``:
     external body wrenches; ``substeps``: RK4 sub-steps per step; ``effectiveness``: per DOF
@@ -63,9 +65,13 @@ class Plant:
                  nu0: Sequence[float] = (0.0,) * 6, current: Optional[OceanCurrent] = None,
                  pulses: Sequence[WrenchPulse] = (), substeps: int = 1,
                  effectiveness: Optional[Sequence[float]] = None, reference: bool = False,
-                 events: Sequence[Event] = ()):
+                 events: Sequence[Event] = (), compiled: bool = True):
         self.params = {'vehicle': vehicle}
         self.reference = bool(reference)
+        self._fast = None
+        if compiled and not self.reference:
+            from auv_sim import fast  # numba: imported by the plants that use it
+            self._fast = fast
         self.vehicle = vehicle
         self.substeps = int(substeps)
         if self.substeps < 1:
@@ -147,35 +153,42 @@ class Plant:
         p['v_c'] = self.current.value() if self.current.active else None
         p['tau_dist'] = self.schedule.wrench(t)
 
-    def _inputs(self, applied) -> tuple:
-        """Return the model's inputs ``(tau, g, v_c)`` for the present params, as columns."""
+    def _inputs(self, applied: list) -> tuple:
+        """Return the model's inputs ``(tau, g, v_c)`` for the present params, as floats."""
         p = self.params
         v_c, td = p['v_c'], p['tau_dist']
-        tau = np.array(applied, dtype=float)
-        if td is not None:
-            tau += td
+        tau = applied if td is None else [a + b for a, b in zip(applied, td.tolist())]
         g = (self._coef.g_nominal if 'W' not in p and 'B' not in p
              else self._coef.restoring_coefficients(self.W, self.B))
-        return (tau[:, None], np.array(g)[:, None],
-                None if v_c is None else np.asarray(v_c, dtype=float)[:, None])
+        return tau, g, None if v_c is None else v_c.tolist()
 
-    def _checked(self, out: np.ndarray, x: np.ndarray, inputs: tuple, h: float,
-                 substeps: int) -> np.ndarray:
-        """Return ``out[:, 0]``, or raise the `KinematicsError` of a singular attitude."""
-        if not all(map(math.isfinite, out[:, 0].tolist())):
-            tau, g, vc = inputs
-            err = step_error(x, self._K[0], tau[:, 0], g[:, 0], None if vc is None else vc[:, 0],
-                             h, substeps)
+    def _model(self, x: np.ndarray, inputs: tuple, h: float, substeps: int) -> np.ndarray:
+        """
+        Return ``x`` after ``substeps`` RK4 steps of ``h`` (0: the derivative at ``x``).
+
+        A singular attitude raises its `KinematicsError` (`auv_sim.model.step_error`).
+        """
+        tau, g, vc = inputs
+        if self._fast is None:
+            xl = x.tolist()
+            out = np.array(rk4(derivative, self.t, xl, h, substeps, self._coef, *inputs)
+                           if substeps else derivative(self.t, xl, self._coef, *inputs))
+        else:
+            cols = (self._K, x[:, None], np.array(tau)[:, None], np.array(g)[:, None],
+                    None if vc is None else np.array(vc)[:, None])
+            out = (self._fast.rk4_rows(self.t, *cols, h, substeps, parallel=False) if substeps
+                   else self._fast.derivative_rows(self.t, *cols, parallel=False))[:, 0]
+        if not all(map(math.isfinite, out.tolist())):
+            err = step_error(x, self._K[0], tau, g, vc, h, substeps)
             if err is not None:
                 raise err
-        return out[:, 0]
+        return out
 
     def _nu_dot(self, x: np.ndarray, tau: np.ndarray) -> np.ndarray:
         if self.reference:
             return dynamics(self.t, x, tau, self.params)[6:]
-        inputs = self._inputs(tau)
-        out = derivative_rows(self.t, self._K, x[:, None], *inputs, parallel=False)
-        return self._checked(out, x, inputs, 0.0, 0)[6:]
+        x = np.asarray(x, dtype=float)
+        return self._model(x, self._inputs(np.asarray(tau, dtype=float).tolist()), 0.0, 0)[6:]
 
     def acceleration(self, x: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """Return nu_dot at state ``x`` under the applied wrench ``tau``."""
@@ -205,10 +218,8 @@ class Plant:
             self.x = rk4_step(dynamics, self.t, self.x, self.tau_applied, self.params, dt,
                               self.substeps)
         else:
-            inputs, h = self._inputs(applied), dt / self.substeps
-            out = rk4_rows(self.t, self._K, self.x[:, None], *inputs, h, self.substeps,
-                           parallel=False)
-            self.x = self._checked(out, self.x, inputs, h, self.substeps)
+            self.x = self._model(self.x, self._inputs(applied), dt / self.substeps,
+                                 self.substeps)
         self.current.advance(dt)
         self.t += dt
         self._update_params(self.t)

@@ -219,34 +219,40 @@ def test_singular_attitude_raises():
     assert all(np.isnan(derivative(0.0, x, c, [0.0] * 6, c.g_nominal)[6:]))
     with pytest.raises(KinematicsError, match=r'singular at theta = 1\.570796 rad'):
         Plant(v, eta0=x[:6])
-    plant = Plant(v, nu0=[1.0, 0, 0, 0, 0.1, 0])
-    plant.x[4] = np.pi / 2
-    with pytest.raises(KinematicsError, match=r'singular at theta = 1\.570796 rad'):
-        plant.step(np.zeros(6), 0.01)
+    for compiled in (True, False):
+        plant = Plant(v, nu0=[1.0, 0, 0, 0, 0.1, 0], compiled=compiled)
+        plant.x[4] = np.pi / 2
+        before = plant.x.copy()
+        with pytest.raises(KinematicsError, match=r'singular at theta = 1\.570796 rad'):
+            plant.step(np.zeros(6), 0.01)
+        assert np.array_equal(plant.x, before)
     with pytest.raises(ValueError):
         rk4_step(dynamics, 0.0, np.zeros(12), np.zeros(6), {'vehicle': c}, 0.0)
 
 
 def test_plant_matches_reference_plant():
-    """Check Plant against Plant(reference=True) over 200 steps with current and pulses."""
+    """Check Plant (compiled = plain Python) against Plant(reference=True) over 200 steps."""
     v = load_vehicle('remus100_prestero')
     rng = np.random.default_rng(3)
 
-    def make(reference):
+    def make(reference, compiled=True):
         return Plant(v, eta0=[1.0, -2.0, 3.0, 0.1, -0.05, 0.3],
                      nu0=[2.0, 0.1, -0.1, 0.05, 0.02, -0.03],
                      current=OceanCurrent([0.3, -0.2, 0.05], sigma=0.05, time_constant=5.0,
                                           seed=4),
                      pulses=[WrenchPulse(0.05, 0.1, (5.0, 2.0, 1.0, 0.5, 0.2, 0.1))],
                      substeps=2, effectiveness=[1.0, 1.0, 1.0, 1.0, 0.8, 1.0],
-                     reference=reference)
+                     reference=reference, compiled=compiled)
 
-    fast, ref = make(False), make(True)
+    fast, ref, python = make(False), make(True), make(False, compiled=False)
     assert_close(fast.nu_dot, ref.nu_dot)
     for _ in range(200):
         tau = rng.normal(size=6) * 200.0
         x_f, nd_f = fast.step(tau, 0.001)
         x_r, nd_r = ref.step(tau, 0.001)
+        x_p, nd_p = python.step(tau, 0.001)
+        assert np.array_equal(x_f, x_p) and np.array_equal(nd_f, nd_p), 'compiled = Python'
+
         assert_close(fast.tau_applied, ref.tau_applied)
         assert_close(x_f, x_r)
         assert_close(nd_f, nd_r, 1e-10)
