@@ -30,7 +30,6 @@ from typing import Optional, Sequence, Tuple, Union
 
 from auv_sim.arrays import freeze_rows
 from auv_sim.disturbances import Event, OceanCurrent, Schedule, WrenchPulse
-from auv_sim.fast import derivative_rows, rk4_rows, threads
 from auv_sim.model import packed, restoring_coefficients, step_error
 from auv_sim.vehicle import Vehicle
 import numpy as np
@@ -181,6 +180,8 @@ class BatchPlant:
             raise ValueError(f"singular: must be 'raise' or 'nan', got {singular!r}")
         self.singular = singular
         self.threads = threads
+        from auv_sim import fast  # numba: imported by the plants that use it
+        self._fast = fast
         self._K = packed(self.batch)
         self._g_nominal = self._restoring(self.batch.W, self.batch.B)
         self.substeps = int(substeps)
@@ -256,8 +257,8 @@ class BatchPlant:
 
     def _derivative(self, x) -> np.ndarray:
         inputs = self._inputs()
-        with threads(self.threads):
-            out = derivative_rows(self.t, self._K, x, *inputs)
+        with self._fast.threads(self.threads):
+            out = self._fast.derivative_rows(self.t, self._K, x, *inputs)
         return self._checked(out, x, inputs, 0.0, 0)
 
     @property
@@ -308,8 +309,8 @@ class BatchPlant:
         F *= self.effectiveness.T
         self._F = F
         inputs, h = self._inputs(), dt / self.substeps
-        with threads(self.threads):
-            x = rk4_rows(self.t, self._K, self._x, *inputs, h, self.substeps)
+        with self._fast.threads(self.threads):
+            x = self._fast.rk4_rows(self.t, self._K, self._x, *inputs, h, self.substeps)
         self._x[:] = self._checked(x, self._x, inputs, h, self.substeps)
         self.current.advance(dt)
         self.t += dt

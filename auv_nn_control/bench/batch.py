@@ -45,7 +45,6 @@ from unittest import mock
 from auv_nn_control.bench.rows import rate, row
 from auv_sim import model
 from auv_sim.batch import VehicleBatch
-from auv_sim.fast import rk4_rows, threads
 from auv_sim.integrators import rk4_step
 from auv_sim.model import Coefficients, derivative, packed, restoring_coefficients
 from auv_sim.vehicle import dynamics, load_vehicle
@@ -76,6 +75,7 @@ def batch_inputs(first: int, n: int, total: int):
 
 def _batch_rate(K, xs, F, g, calls: int, n_threads: Optional[int] = None) -> float:
     """Return RK4 steps/s of one batch (times N: vehicle-steps/s) on ``n_threads``."""
+    from auv_sim.fast import rk4_rows, threads
     with threads(n_threads):
         rk4_rows(0.0, K, xs, F, g, None, 0.001, 1)  # compiled or loaded from the cache
         return rate(lambda: rk4_rows(0.0, K, xs, F, g, None, 0.001, 1), calls)

@@ -53,7 +53,6 @@ from auv_nn_control.core.adaptation import AdaptationConfig
 from auv_nn_control.core.controllers import desired_to_body, make_controller
 from auv_nn_control.sim.scenario import load_scenario
 from auv_nn_control.sim.simulation import build_plant, run
-from auv_sim.fast import rk4_rows
 from auv_sim.integrators import rk4, rk4_step
 from auv_sim.model import Coefficients, derivative
 from auv_sim.simulator import Plant
@@ -98,6 +97,7 @@ def bench_controllers(quick: bool = False) -> List[dict]:
 
 def bench_plant(quick: bool = False) -> List[dict]:
     """Return the single-vehicle RK4 step (goal >= 3x and >= 15,000 steps/s) and Plant.step."""
+    from auv_sim.fast import rk4_rows
     v = load_vehicle(load_scenario(SCENARIO).vehicle)
     x0, tau = np.array(X0), np.array(TAU)
     params = {'vehicle': v}
