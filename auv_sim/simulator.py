@@ -26,7 +26,7 @@ from typing import Optional, Sequence
 
 from auv_sim.disturbances import Event, OceanCurrent, Schedule, WrenchPulse
 from auv_sim.integrators import rk4, rk4_step
-from auv_sim.model import Coefficients, derivative
+from auv_sim.model import Coefficients, derivative, step_error
 from auv_sim.vehicle import dynamics, Vehicle
 import numpy as np
 
@@ -47,10 +47,13 @@ class Plant:
     """
     A simulated vehicle.
 
-    The state is integrated by `auv_sim.integrators.rk4` over `auv_sim.model.derivative` on
-    Python floats (the functions `auv_sim.batch.BatchPlant` runs on rows);
-    ``reference=True`` uses the matrix-form `auv_sim.vehicle.dynamics` instead (slow; the
-    independent check of the tests and the bench's anchor).  Both agree to rounding.
+    The state is integrated by `auv_sim.integrators.rk4` over `auv_sim.model.derivative`,
+    compiled (`auv_sim.fast`, the kernels of `auv_sim.batch.BatchPlant` for one vehicle, in
+    this thread) or, ``compiled=False``, the same source as plain Python (the result is the
+    same to the bit; without numba's import, about 0.35 s and 110 MiB per process, for the
+    ROS plant node, which the messaging bounds); ``reference=True`` uses the matrix-form
+    `auv_sim.vehicle.dynamics` instead (slow; the independent check of the tests and the
+    bench's anchor).  Both agree to rounding.
 
     ``eta0``, ``nu0``: initial pose (m, rad) and body velocity (m/s, rad/s); ``pulses``:
     external body wrenches; ``substeps``: RK4 sub-steps per step; ``effectiveness``: per DOF
@@ -62,9 +65,13 @@ class Plant:
                  nu0: Sequence[float] = (0.0,) * 6, current: Optional[OceanCurrent] = None,
                  pulses: Sequence[WrenchPulse] = (), substeps: int = 1,
                  effectiveness: Optional[Sequence[float]] = None, reference: bool = False,
-                 events: Sequence[Event] = ()):
+                 events: Sequence[Event] = (), compiled: bool = True):
         self.params = {'vehicle': vehicle}
         self.reference = bool(reference)
+        self._fast = None
+        if compiled and not self.reference:
+            from auv_sim import fast  # numba: imported by the plants that use it
+            self._fast = fast
         self.vehicle = vehicle
         self.substeps = int(substeps)
         if self.substeps < 1:
@@ -88,6 +95,7 @@ class Plant:
     def vehicle(self, vehicle: Vehicle) -> None:
         self._vehicle = vehicle
         self._coef = Coefficients(vehicle)
+        self._K = self._coef.packed[None, :]
         self._tau_max = tuple(float(c) for c in vehicle.tau_max)
         self._mask = tuple(float(c) for c in vehicle.actuation_mask)
         self.params['vehicle'] = vehicle
@@ -154,11 +162,33 @@ class Plant:
              else self._coef.restoring_coefficients(self.W, self.B))
         return tau, g, None if v_c is None else v_c.tolist()
 
+    def _model(self, x: np.ndarray, inputs: tuple, h: float, substeps: int) -> np.ndarray:
+        """
+        Return ``x`` after ``substeps`` RK4 steps of ``h`` (0: the derivative at ``x``).
+
+        A singular attitude raises its `KinematicsError` (`auv_sim.model.step_error`).
+        """
+        tau, g, vc = inputs
+        if self._fast is None:
+            xl = x.tolist()
+            out = np.array(rk4(derivative, self.t, xl, h, substeps, self._coef, *inputs)
+                           if substeps else derivative(self.t, xl, self._coef, *inputs))
+        else:
+            cols = (self._K, x[:, None], np.array(tau)[:, None], np.array(g)[:, None],
+                    None if vc is None else np.array(vc)[:, None])
+            out = (self._fast.rk4_rows(self.t, *cols, h, substeps, parallel=False) if substeps
+                   else self._fast.derivative_rows(self.t, *cols, parallel=False))[:, 0]
+        if not all(map(math.isfinite, out.tolist())):
+            err = step_error(x, self._K[0], tau, g, vc, h, substeps)
+            if err is not None:
+                raise err
+        return out
+
     def _nu_dot(self, x: np.ndarray, tau: np.ndarray) -> np.ndarray:
         if self.reference:
             return dynamics(self.t, x, tau, self.params)[6:]
-        xl, tl = np.asarray(x, dtype=float).tolist(), np.asarray(tau, dtype=float).tolist()
-        return np.array(derivative(self.t, xl, self._coef, *self._inputs(tl))[6:])
+        x = np.asarray(x, dtype=float)
+        return self._model(x, self._inputs(np.asarray(tau, dtype=float).tolist()), 0.0, 0)[6:]
 
     def acceleration(self, x: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """Return nu_dot at state ``x`` under the applied wrench ``tau``."""
@@ -188,8 +218,8 @@ class Plant:
             self.x = rk4_step(dynamics, self.t, self.x, self.tau_applied, self.params, dt,
                               self.substeps)
         else:
-            self.x = np.array(rk4(derivative, self.t, self.x.tolist(), dt / self.substeps,
-                                  self.substeps, self._coef, *self._inputs(applied)))
+            self.x = self._model(self.x, self._inputs(applied), dt / self.substeps,
+                                 self.substeps)
         self.current.advance(dt)
         self.t += dt
         self._update_params(self.t)
