@@ -44,6 +44,7 @@ with its own gains, `AdaptationLaw.stack`) run the same lines.
 
 from dataclasses import dataclass
 import math
+from operator import mul
 from typing import NamedTuple, Sequence, Union
 
 from auv_nn_control.core.basis import N_BASIS
@@ -191,7 +192,8 @@ def adapt_weights(W: np.ndarray, phi: np.ndarray, s: np.ndarray, dt, law: Adapta
     """
     one = W.ndim == 2   # one run: the per-run quantities are Python floats and bools
     if one:
-        s_norm = math.sqrt(sum([c * c for c in s.tolist()]))
+        c = s.tolist()
+        s_norm = math.sqrt(sum(map(mul, c, c)))
         adapted = bool(active) and not (s_norm < law.dead_zone) \
             and not (saturated and law.freeze)
         if not adapted:

@@ -29,27 +29,57 @@ interchangeable with the paper's network.
 
 import numpy as np
 
-__all__ = ['N_BASIS', 'BASIS_LAYOUT', 'basis', 'basis_into', 'basis_labels']
+__all__ = ['N_BASIS', 'BASIS_LAYOUT', 'BasisBuffer', 'basis', 'basis_into', 'basis_labels']
 
 N_BASIS = 68
 BASIS_LAYOUT = (('q_ddot', 0, 6), ('q_dot', 6, 12), ('q_dot_kron_q_dot', 12, 48),
                 ('G', 48, 52), ('G_kron_G', 52, 68))
 
 
+class BasisBuffer:
+    """
+    An array of bases, (68,) or (N, 68), with the views of its parts, made once.
+
+    `fill` writes phi(q, q_dot, q_ddot) into ``phi`` in place; a controller fills the same
+    array every step without rebuilding the views.
+
+    Parameters
+    ----------
+    phi : ndarray, shape (68,) or (N, 68)
+        The array to fill, C-contiguous.
+
+    """
+
+    __slots__ = ('phi', '_q_ddot', '_q_dot', '_kron', '_sin', '_cos', '_factors')
+
+    def __init__(self, phi: np.ndarray):
+        lead = phi.shape[:-1]
+        self.phi = phi
+        self._q_ddot, self._q_dot = phi[..., 0:6], phi[..., 6:12]
+        self._sin, self._cos = phi[..., 48:50], phi[..., 50:52]
+        G = phi[..., 48:52]
+        # the Kronecker products: (column, row, out) views of phi
+        self._factors = ((self._q_dot[..., :, None], self._q_dot[..., None, :],
+                          phi[..., 12:48].reshape(lead + (6, 6))),
+                         (G[..., :, None], G[..., None, :],
+                          phi[..., 52:68].reshape(lead + (4, 4))))
+
+    def fill(self, q: np.ndarray, q_dot: np.ndarray, q_ddot: np.ndarray) -> np.ndarray:
+        """Fill and return ``phi`` from q, q_dot, q_ddot, shape (6,) or (N, 6)."""
+        self._q_ddot[...] = q_ddot
+        self._q_dot[...] = q_dot
+        att = q[..., 3:5]
+        np.sin(att, self._sin)
+        np.cos(att, self._cos)
+        for col, row, out in self._factors:
+            np.multiply(col, row, out)
+        return self.phi
+
+
 def basis_into(out: np.ndarray, q: np.ndarray, q_dot: np.ndarray,
                q_ddot: np.ndarray) -> np.ndarray:
     """Fill and return ``out`` (68,) or (N, 68), C-contiguous, from q, q_dot, q_ddot (6,)/(N,6)."""
-    lead = out.shape[:-1]
-    out[..., 0:6] = q_ddot
-    out[..., 6:12] = q_dot
-    np.multiply(q_dot[..., :, None], q_dot[..., None, :],
-                out=out[..., 12:48].reshape(lead + (6, 6)))
-    att = q[..., 3:5]
-    np.sin(att, out=out[..., 48:50])
-    np.cos(att, out=out[..., 50:52])
-    G = out[..., 48:52]
-    np.multiply(G[..., :, None], G[..., None, :], out=out[..., 52:68].reshape(lead + (4, 4)))
-    return out
+    return BasisBuffer(out).fill(q, q_dot, q_ddot)
 
 
 def basis(q: np.ndarray, q_dot: np.ndarray, q_ddot: np.ndarray) -> np.ndarray:

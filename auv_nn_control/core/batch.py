@@ -29,7 +29,7 @@ from dataclasses import dataclass
 from typing import Optional, Sequence, Tuple
 
 from auv_nn_control.core.adaptation import adapt_weights, AdaptationLaw
-from auv_nn_control.core.basis import basis_into, N_BASIS
+from auv_nn_control.core.basis import basis_into, BasisBuffer, N_BASIS
 from auv_nn_control.core.control_law import (
     ControlOutput, desired_to_body, desired_to_earth, Gains, nn_term, sliding_term, StepCore)
 from auv_nn_control.core.controllers import CONTROLLER_KINDS, ControllerConfig, ControllerError
@@ -258,6 +258,7 @@ class BatchController(StepCore):
         self.W = np.zeros((self.n, N_BASIS, 6))
         self.frozen = np.zeros(self.n, dtype=bool)
         self._phi = np.zeros((self.n, N_BASIS))
+        self._basis = BasisBuffer(self._phi)
 
     @property
     def _idle(self) -> np.ndarray:
@@ -280,7 +281,7 @@ class BatchController(StepCore):
         if self.kind == 'smc':
             return np.array(sliding_term(self._g, list(s)))
         if self.kind == 'lpnn':
-            return nn_term(self._phi, self.W, q, q_dot, q_ddot)
+            return nn_term(self._basis, self.W, q, q_dot, q_ddot)
         return np.zeros_like(s)
 
     def post_step(self, s, dt, saturated, active=True) -> np.ndarray:

@@ -40,9 +40,10 @@ results equal the matrix form (`auv_sim.kinematics.J`, ``J_dot``) to rounding.
 
 from dataclasses import dataclass
 import math
+from operator import add
 from typing import NamedTuple, Optional
 
-from auv_nn_control.core.basis import basis_into
+from auv_nn_control.core.basis import BasisBuffer
 from auv_sim.kinematics import (
     Frame, frame, frame_rows, j_dot_times, j_inv_times, j_t_times, j_times)
 import numpy as np
@@ -116,8 +117,7 @@ def _earth(f: Frame, nu: list, nu_dot: list) -> tuple:
     """Return ``(q_dot, q_ddot)`` = ``(J nu, J_dot nu + J nu_dot)`` as lists."""
     q_dot = j_times(f, nu)
     jd = j_dot_times(f, nu, nu)
-    acc = j_times(f, nu_dot)
-    return q_dot, [jd[i] + acc[i] for i in range(6)]
+    return q_dot, list(map(add, jd, j_times(f, nu_dot)))
 
 
 def desired_to_body(eta_d: np.ndarray, eta_dot_d: np.ndarray, eta_ddot_d: np.ndarray):
@@ -129,7 +129,7 @@ def desired_to_body(eta_d: np.ndarray, eta_dot_d: np.ndarray, eta_ddot_d: np.nda
     eta = _comp(eta_d)
     f = _frame(eta[3], eta[4], eta[5])
     nu = j_inv_times(f, _comp(eta_dot_d))
-    jd = _earth(f, nu, (0.0,) * 6)[1]
+    jd = j_dot_times(f, nu, nu)   # eta_ddot = J_dot nu + J nu_dot
     a = _comp(eta_ddot_d)
     nu_dot = j_inv_times(f, [a[i] - jd[i] for i in range(6)])
     return np.array(nu), np.array(nu_dot)
@@ -241,15 +241,15 @@ def sliding_term(g: Gains, s: list) -> list:
     return [k * _sat(x, b) for k, b, x in zip(g.neg_k_rb, g.boundary, s)]
 
 
-def nn_term(phi: np.ndarray, W: np.ndarray, q: np.ndarray, q_dot: np.ndarray,
+def nn_term(basis: BasisBuffer, W: np.ndarray, q: np.ndarray, q_dot: np.ndarray,
             q_ddot: np.ndarray) -> np.ndarray:
     """
-    Return ``-W_hat^T phi`` with ``phi`` filled by `auv_nn_control.core.basis.basis_into`.
+    Return ``-W_hat^T phi`` with ``phi`` filled by `auv_nn_control.core.basis.BasisBuffer`.
 
     Parameters
     ----------
-    phi : ndarray, shape (68,) or (N, 68)
-        The basis buffer, filled in place.
+    basis : BasisBuffer
+        The basis buffer, phi (68,) or (N, 68), filled in place.
     W : ndarray, shape (68, 6) or (N, 68, 6)
         The weights.
     q, q_dot, q_ddot : ndarray, shape (6,) or rows (6, N)
@@ -260,7 +260,7 @@ def nn_term(phi: np.ndarray, W: np.ndarray, q: np.ndarray, q_dot: np.ndarray,
     ndarray, shape (6,) or rows (6, N)
 
     """
-    basis_into(phi, q.T, q_dot.T, q_ddot.T)
+    phi = basis.fill(q.T, q_dot.T, q_ddot.T)
     if phi.ndim == 1:
         return -(phi @ W)
     return -(phi[:, None, :] @ W)[:, 0, :].T
@@ -293,7 +293,7 @@ class StepCore:
         else:
             adapted = self._idle
         self.steps += 1
-        return ControlOutput(tau=np.array(tau), tau_cmd=np.array(tau_cmd), u_ff=np.array(u_ff),
-                             u_pd=np.array(u_pd), u_nn=u_x, e=np.array(e), s=s_a,
-                             q_dot=q_dot_a, q_ddot=q_ddot_a, saturated=saturated,
-                             adapted=adapted, weight_norms=self.weight_norms)
+        # positional, in the order of the fields
+        return ControlOutput(np.array(tau), np.array(tau_cmd), np.array(u_ff), np.array(u_pd),
+                             u_x, np.array(e), s_a, q_dot_a, q_ddot_a, saturated, adapted,
+                             self.weight_norms)

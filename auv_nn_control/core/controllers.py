@@ -24,7 +24,7 @@ import math
 from typing import Optional
 
 from auv_nn_control.core.adaptation import adapt_weights, AdaptationConfig
-from auv_nn_control.core.basis import N_BASIS
+from auv_nn_control.core.basis import BasisBuffer, N_BASIS
 from auv_nn_control.core.control_law import (
     ControlOutput, desired_to_body, desired_to_earth, Gains, nn_term, sliding_term, StepCore)
 from auv_nn_control.core.supervisor import WATCHDOG_TIMEOUT
@@ -119,7 +119,8 @@ class Controller(StepCore):
 
     def __init__(self, config: ControllerConfig):
         self.config = config
-        self._phi = np.zeros(N_BASIS)
+        self._basis = BasisBuffer(np.zeros(N_BASIS))
+        self._phi = self._basis.phi
         self.reset()
 
     @property
@@ -204,6 +205,7 @@ class LPNNController(Controller):
         """Clear the weights to zero and the step counter; the configuration is kept."""
         super().reset()
         self.W = np.zeros((N_BASIS, 6))
+        self._norms = (None, None)
         self.frozen = False
         self.rejected_updates = 0
 
@@ -218,17 +220,22 @@ class LPNNController(Controller):
 
     def extra_term(self, q, q_dot, q_ddot, s) -> np.ndarray:
         """Return ``-W_hat^T phi``, phi = `auv_nn_control.core.basis.basis` (q, q_dot, q_ddot)."""
-        return nn_term(self._phi, self.W, q, q_dot, q_ddot)
+        return nn_term(self._basis, self.W, q, q_dot, q_ddot)
 
     def post_step(self, s, dt, saturated, active=True) -> bool:
         """Advance W_hat with the configured law unless frozen."""
         if self.frozen:
             return False
         W, adapted = adapt_weights(self.W, self._phi, s, dt, self._law, saturated)
-        if adapted and not np.isfinite(W).all():
-            # Inputs so large that the update overflowed: keep the last finite weights.
-            self.rejected_updates += 1
-            return False
+        if adapted:
+            norms = _column_norms(W)
+            # finite norms have finite entries; otherwise look at the entries (a norm of
+            # finite entries can overflow)
+            if not math.isfinite(sum(norms.tolist())) and not np.isfinite(W).all():
+                # Inputs so large that the update overflowed: keep the last finite weights.
+                self.rejected_updates += 1
+                return False
+            self._norms = (W, norms)
         self.W = W
         return bool(adapted)
 
@@ -239,9 +246,23 @@ class LPNNController(Controller):
 
     @property
     def weight_norms(self) -> np.ndarray:
-        """Return ||W_hat[:, i]|| per DOF."""
+        """
+        Return ||W_hat[:, i]|| per DOF (read-only).
+
+        Computed once per ``W``: an update replaces ``W`` (`set_weights`, `reset` and the
+        adaptation assign a new array, never write into the old one).
+        """
         W = self.W
-        return np.sqrt(np.einsum('ij,ij->j', W, W))
+        if self._norms[0] is not W:
+            self._norms = (W, _column_norms(W))
+        return self._norms[1]
+
+
+def _column_norms(W: np.ndarray) -> np.ndarray:
+    """Return the norms of the columns of W (68, 6), read-only."""
+    norms = np.sqrt(np.einsum('ij,ij->j', W, W))
+    norms.setflags(write=False)
+    return norms
 
 
 #: min ||phi|| over all states: ||G||^2 = 2 and ||G (x) G||^2 = 4 (basis.py layout).
