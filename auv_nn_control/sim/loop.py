@@ -83,22 +83,26 @@ def closed_loop(plant, control: Callable, trajectory, dt: float, steps: int,
     every = max(1, steps // 50)
     if source is not None and source.kind == 'topic':
         source = None
+    # the bound methods, looked up once
+    sample, truth_of, measure, desired, step = (
+        trajectory.sample, plant.truth, plant.measure, plant.desired, plant.step)
+    measured, command = supervisor.measured, supervisor.command
     for k in range(steps):
         t = k * dt
-        eta_d, q_dot_d, q_ddot_d = trajectory.sample(t)
+        eta_d, q_dot_d, q_ddot_d = sample(t)
         nu_d, nu_dot_d = desired_to_body(eta_d, q_dot_d, q_ddot_d)
-        truth = plant.truth()
-        meas = plant.measure(k, t, truth, dt)
+        truth = truth_of()
+        meas = measure(k, t, truth, dt)
         if meas is not None and source is not None:
             meas = plant.sensed(source, t, meas)
         if meas is None:
             out = None
             tau = supervisor.missing(t, plant.zero)
         else:
-            out = control(supervisor.measured(t), *meas, *plant.desired(eta_d, nu_d, nu_dot_d))
+            out = control(measured(t), *meas, *desired(eta_d, nu_d, nu_dot_d))
             tau = out.tau
-            supervisor.command(tau)
-        plant.step(k, tau, dt)
+            command(tau)
+        step(k, tau, dt)
         observe(k, t, truth, eta_d, q_dot_d, out, tau)
         if progress is not None and (k + 1) % every == 0:
             progress(k + 1)

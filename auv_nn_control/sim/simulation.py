@@ -20,6 +20,7 @@ lock-step loop runs the same sequence over DDS and reproduces it.
 """
 
 from dataclasses import dataclass
+from operator import attrgetter
 import time
 from typing import Callable, Dict, Optional, Sequence, Union
 
@@ -152,20 +153,25 @@ def _recorder(n: int, dt: float, plant: Plant, controller: Controller) -> tuple:
     out = {k: np.zeros((n, 6)) for k in SERIES if k not in ('t', 'saturated')}
     out['t'] = np.arange(n) * dt
     out['saturated'] = np.zeros(n, dtype=bool)
+    eta_s, nu_s, nu_dot_s, eta_d_s, q_dot_d_s, tau_s, e_s, s_s, cmd_s, norms_s = (
+        out[k] for k in ('eta', 'nu', 'nu_dot', 'eta_d', 'q_dot_d', 'tau', 'e', 's', 'tau_cmd',
+                         'weight_norms'))
+    keys = ('tau_cmd', 'u_ff', 'u_pd', 'u_nn', 'e', 's', 'weight_norms', 'saturated')
+    law_s, law_of = tuple(out[k] for k in keys), attrgetter(*keys)
 
     def record(k, t, truth, eta_d, q_dot_d, o, tau):
-        eta = out['eta'][k] = truth[0]
-        out['nu'][k], out['nu_dot'][k] = truth[1], truth[2]
-        out['eta_d'][k], out['q_dot_d'][k] = eta_d, q_dot_d
-        out['tau'][k] = plant.tau_applied
+        eta = eta_s[k] = truth[0]
+        nu_s[k], nu_dot_s[k] = truth[1], truth[2]
+        eta_d_s[k], q_dot_d_s[k] = eta_d, q_dot_d
+        tau_s[k] = plant.tau_applied
         if o is None:   # a dropout: the true error, no law
             e = eta - eta_d
             e[3:] = (e[3:] + np.pi) % (2.0 * np.pi) - np.pi
-            out['e'][k], out['s'][k], out['tau_cmd'][k] = e, np.nan, tau
-            out['weight_norms'][k] = controller.weight_norms
+            e_s[k], s_s[k], cmd_s[k] = e, np.nan, tau
+            norms_s[k] = controller.weight_norms
             return
-        for key in ('tau_cmd', 'u_ff', 'u_pd', 'u_nn', 'e', 's', 'weight_norms', 'saturated'):
-            out[key][k] = getattr(o, key)
+        for series, value in zip(law_s, law_of(o)):
+            series[k] = value
     return out, record
 
 
