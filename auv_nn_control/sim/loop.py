@@ -17,7 +17,9 @@ The one sampled-data closed loop: plant + controller + trajectory, one vehicle o
 
 Each step k at ``t_k = k dt``:
 
-1. the trajectory gives the desired motion at t_k (sent in body form, as on the topic);
+1. the trajectory gives the desired motion at t_k (sent in body form, as on the topic;
+   sampled and converted `DESIRED_CHUNK` steps at a time, the trajectory being a function
+   of t);
 2. the sensors measure the plant at t_k: eta, nu and nu_dot (nu_dot evaluated at the state
    under the previous wrench: one sample old) with the odometry noise, and the IMU
    (`auv_sim.sensors.ImuModel`, every step, as the plant node publishes it); the controller's
@@ -40,12 +42,34 @@ from auv_nn_control.core.sensing import AccelSource
 from auv_nn_control.core.supervisor import Supervisor
 from auv_sim.batch import BatchPlant, VehicleBatch
 from auv_sim.disturbances import Event, OceanCurrent, SensorNoise, WrenchPulse
-from auv_sim.kinematics import COS_THETA_MIN
+from auv_sim.kinematics import COS_THETA_MIN, KinematicsError
 from auv_sim.sensors import ImuModel
 from auv_sim.simulator import Plant
 import numpy as np
 
-__all__ = ['BatchPlantIO', 'SinglePlantIO', 'BatchStats', 'closed_loop']
+__all__ = ['BatchPlantIO', 'SinglePlantIO', 'BatchStats', 'closed_loop', 'DESIRED_CHUNK']
+
+#: Steps whose desired motion `closed_loop` converts to body form in one call.
+DESIRED_CHUNK = 1000
+
+
+def _desired(trajectory, dt: float, k0: int, k1: int) -> tuple:
+    """
+    Return the samples of steps ``k0 <= k < k1`` and their body form, arrays (k1 - k0, 6).
+
+    ``trajectory.sample`` is a function of t alone; `desired_to_body` converts the samples
+    as rows (6, n), the same operations on each component as one sample at a time.  A
+    singular desired attitude raises the error of its sample.
+    """
+    samples = [trajectory.sample(k * dt) for k in range(k0, k1)]
+    rows = [np.array(part).T for part in zip(*samples)]
+    try:
+        body = desired_to_body(*rows)
+    except KinematicsError:
+        for x in samples:   # raise the error of the first singular sample
+            desired_to_body(*x)
+        raise
+    return samples, *(np.ascontiguousarray(a.T) for a in body)
 
 
 def closed_loop(plant, control: Callable, trajectory, dt: float, steps: int,
@@ -83,14 +107,16 @@ def closed_loop(plant, control: Callable, trajectory, dt: float, steps: int,
     every = max(1, steps // 50)
     if source is not None and source.kind == 'topic':
         source = None
-    # the bound methods, looked up once
-    sample, truth_of, measure, desired, step = (
-        trajectory.sample, plant.truth, plant.measure, plant.desired, plant.step)
+    truth_of, measure, desired, step = plant.truth, plant.measure, plant.desired, plant.step
     measured, command = supervisor.measured, supervisor.command
+    k0 = k1 = 0
     for k in range(steps):
+        if k == k1:
+            k0, k1 = k, min(k + DESIRED_CHUNK, steps)
+            samples, nu_ds, nu_dot_ds = _desired(trajectory, dt, k0, k1)
         t = k * dt
-        eta_d, q_dot_d, q_ddot_d = sample(t)
-        nu_d, nu_dot_d = desired_to_body(eta_d, q_dot_d, q_ddot_d)
+        eta_d, q_dot_d, q_ddot_d = samples[k - k0]
+        nu_d, nu_dot_d = nu_ds[k - k0], nu_dot_ds[k - k0]
         truth = truth_of()
         meas = measure(k, t, truth, dt)
         if meas is not None and source is not None:
