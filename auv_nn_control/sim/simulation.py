@@ -148,30 +148,44 @@ def run(scenario: Scenario, kind: Optional[str] = None, dt: Optional[float] = No
                      wall_time=time.perf_counter() - t0, W_final=W)
 
 
+#: Steps whose desired motion and law outputs the recorder of `run` writes at once.
+RECORD_CHUNK = 250
+
+
 def _recorder(n: int, dt: float, plant: Plant, controller: Controller) -> tuple:
-    """Return the series of a run of ``n`` steps and the `closed_loop` observer filling them."""
+    """
+    Return the series of a run of ``n`` steps and the `closed_loop` observer filling them.
+
+    The plant's state is written at each step; the desired motion and the controller's
+    outputs, arrays made anew at each step, are kept and written `RECORD_CHUNK` steps at a
+    time (and at the last step).
+    """
     out = {k: np.zeros((n, 6)) for k in SERIES if k not in ('t', 'saturated')}
     out['t'] = np.arange(n) * dt
     out['saturated'] = np.zeros(n, dtype=bool)
-    eta_s, nu_s, nu_dot_s, eta_d_s, q_dot_d_s, tau_s, e_s, s_s, cmd_s, norms_s = (
-        out[k] for k in ('eta', 'nu', 'nu_dot', 'eta_d', 'q_dot_d', 'tau', 'e', 's', 'tau_cmd',
-                         'weight_norms'))
+    eta_s, nu_s, nu_dot_s, tau_s = (out[k] for k in ('eta', 'nu', 'nu_dot', 'tau'))
     keys = ('tau_cmd', 'u_ff', 'u_pd', 'u_nn', 'e', 's', 'weight_norms', 'saturated')
-    law_s, law_of = tuple(out[k] for k in keys), attrgetter(*keys)
+    kept = tuple(out[k] for k in ('eta_d', 'q_dot_d') + keys)
+    law_of = attrgetter(*keys)
+    zero, nan = np.zeros(6), np.full(6, np.nan)
+    rows = []
 
     def record(k, t, truth, eta_d, q_dot_d, o, tau):
         eta = eta_s[k] = truth[0]
         nu_s[k], nu_dot_s[k] = truth[1], truth[2]
-        eta_d_s[k], q_dot_d_s[k] = eta_d, q_dot_d
         tau_s[k] = plant.tau_applied
         if o is None:   # a dropout: the true error, no law
             e = eta - eta_d
             e[3:] = (e[3:] + np.pi) % (2.0 * np.pi) - np.pi
-            e_s[k], s_s[k], cmd_s[k] = e, np.nan, tau
-            norms_s[k] = controller.weight_norms
-            return
-        for series, value in zip(law_s, law_of(o)):
-            series[k] = value
+            rows.append((eta_d, q_dot_d, tau, zero, zero, zero, e, nan,
+                         controller.weight_norms, False))
+        else:
+            rows.append((eta_d, q_dot_d, *law_of(o)))
+        if len(rows) == RECORD_CHUNK or k == n - 1:
+            k0 = k + 1 - len(rows)
+            for series, column in zip(kept, zip(*rows)):
+                series[k0:k + 1] = column
+            rows.clear()
     return out, record
 
 
