@@ -74,10 +74,11 @@ class Supervisor:
             watchdog trip (adaptation needs a valid elapsed time).
 
         """
-        first = self.last_t is None
-        dt = None if (self.resume() or first) else t - self.last_t
-        self.last_t = t
-        return dt
+        last, self.last_t = self.last_t, t
+        if self.stale:   # the first measurement after a watchdog trip (`resume`)
+            self.stale = False
+            return None
+        return None if last is None else t - last
 
     def command(self, tau) -> None:
         """Remember the command sent for the latest measurement."""

@@ -61,7 +61,8 @@ def _desired(trajectory, dt: float, k0: int, k1: int) -> tuple:
     as rows (6, n), the same operations on each component as one sample at a time.  A
     singular desired attitude raises the error of its sample.
     """
-    samples = [trajectory.sample(k * dt) for k in range(k0, k1)]
+    sample = trajectory.sample
+    samples = [sample(k * dt) for k in range(k0, k1)]
     rows = [np.array(part).T for part in zip(*samples)]
     try:
         body = desired_to_body(*rows)
