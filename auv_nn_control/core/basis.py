@@ -64,6 +64,10 @@ class BasisBuffer:
                          (G[..., :, None], G[..., None, :],
                           phi[..., 52:68].reshape(lead + (4, 4))))
 
+    def __reduce__(self):
+        # the views are rebuilt on the copy of phi (a pickled view would be an array apart)
+        return BasisBuffer, (self.phi,)
+
     def fill(self, q: np.ndarray, q_dot: np.ndarray, q_ddot: np.ndarray) -> np.ndarray:
         """Fill and return ``phi`` from q, q_dot, q_ddot, shape (6,) or (N, 6)."""
         self._q_ddot[...] = q_ddot

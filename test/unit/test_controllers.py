@@ -21,7 +21,9 @@ error obey M_RB s_dot = -K_PD s + (W* - W_hat)^T phi exactly, at any attitude.  
 here is built with np.kron, independently of the module's reshape.
 """
 
+import copy
 import math
+import pickle
 
 from auv_nn_control.core.adaptation import AdaptationConfig
 from auv_nn_control.core.controllers import (
@@ -298,6 +300,46 @@ def test_set_weights_validates_and_copies(rng):
     W[0, 0] = 1e6
     assert ctrl.W[0, 0] != 1e6
     assert np.allclose(ctrl.weight_norms, np.linalg.norm(ctrl.W, axis=0))
+
+
+def test_weight_norms_follow_the_weights_and_are_read_only(rng):
+    """Check weight_norms are those of the present W after set_weights and after a step."""
+    ctrl = make_controller(ControllerConfig(kind='lpnn'))
+    W = rng.normal(size=(68, 6))
+    ctrl.set_weights(W)
+    assert np.allclose(ctrl.weight_norms, np.linalg.norm(W, axis=0), rtol=1e-14)
+    out = ctrl.update(0.01, *random_state(rng)['args'])
+    assert out.adapted and not np.allclose(out.weight_norms, np.linalg.norm(W, axis=0))
+    assert np.allclose(out.weight_norms, np.linalg.norm(ctrl.W, axis=0), rtol=1e-14)
+    with pytest.raises(ValueError):
+        out.weight_norms[0] = 1.0   # shared by the outputs of the steps until W changes
+
+
+def test_finite_weights_whose_norms_overflow_are_adapted(rng):
+    """Check weights of finite entries but an overflowing norm are adapted, not rejected."""
+    ctrl = make_controller(ControllerConfig(kind='lpnn'))
+    W = np.full((68, 6), 1e200)
+    ctrl.set_weights(W)
+    with np.errstate(over='ignore'):
+        out = ctrl.update(0.01, *random_state(rng)['args'])
+    assert out.adapted and ctrl.rejected_updates == 0
+    assert np.all(np.isfinite(ctrl.W)) and not np.array_equal(ctrl.W, W)
+    assert np.all(np.isinf(out.weight_norms))
+
+
+@pytest.mark.parametrize('duplicate', [copy.deepcopy, lambda c: pickle.loads(pickle.dumps(c))])
+def test_a_copied_controller_steps_as_the_original(duplicate, rng):
+    """Check a deep or pickled copy fills its own basis and steps exactly as the original."""
+    ctrl = make_controller(full_config('lpnn'))
+    states = [random_state(rng) for _ in range(3)]
+    for st in states:
+        ctrl.update(0.01, *st['args'])
+    twin = duplicate(ctrl)
+    for st in states[::-1]:
+        a, b = ctrl.update(0.01, *st['args']), twin.update(0.01, *st['args'])
+        assert np.array_equal(a.tau, b.tau) and np.array_equal(a.u_nn, b.u_nn)
+        assert np.array_equal(twin.phi, ctrl.phi) and np.array_equal(twin.W, ctrl.W)
+        assert np.allclose(twin.phi, phi_ref(st['q'], a.q_dot, a.q_ddot), rtol=1e-12)
 
 
 def test_make_controller_builds_each_kind():
