@@ -40,7 +40,11 @@ class Trajectory:
     """Base class of desired motions."""
 
     def sample(self, t: float):
-        """Return ``(eta_d, eta_dot_d, eta_ddot_d)`` at time t (s)."""
+        """
+        Return ``(eta_d, eta_dot_d, eta_ddot_d)`` at time t (s), new arrays of shape (6,).
+
+        A function of t alone: `auv_nn_control.sim.loop.closed_loop` samples many steps ahead.
+        """
         raise NotImplementedError
 
 
