@@ -294,7 +294,7 @@ class BatchController(StepCore):
 
     def update_rows(self, dt: Optional[float], eta: np.ndarray, nu: np.ndarray,
                     nu_dot: np.ndarray, eta_d: np.ndarray, nu_d: np.ndarray,
-                    nu_dot_d: np.ndarray) -> ControlOutput:
+                    nu_dot_d: np.ndarray, earth_d: Optional[tuple] = None) -> ControlOutput:
         """
         Compute one step of every run, component-major.
 
@@ -306,6 +306,9 @@ class BatchController(StepCore):
             Measured poses, body velocities and body accelerations.
         eta_d, nu_d, nu_dot_d : ndarray, shape (6, N) or (6, 1)
             Desired motion (broadcast over the runs when one column).
+        earth_d : tuple, optional
+            ``desired_to_earth(eta_d, nu_d, nu_dot_d)``, same shapes, when the caller has it
+            (`auv_nn_control.core.controllers.Controller.update`).
 
         Returns
         -------
@@ -313,7 +316,7 @@ class BatchController(StepCore):
             Rows ``(6, N)`` (``saturated``, ``adapted`` ``(N,)``, ``weight_norms`` (N, 6)).
 
         """
-        return self._step(dt, eta, nu, nu_dot, eta_d, nu_d, nu_dot_d)
+        return self._step(dt, eta, nu, nu_dot, eta_d, nu_d, nu_dot_d, earth_d)
 
     def update(self, dt: Optional[float], eta: np.ndarray, nu: np.ndarray, nu_dot: np.ndarray,
                eta_d: np.ndarray, nu_d: np.ndarray, nu_dot_d: np.ndarray) -> BatchControlOutput:

@@ -164,13 +164,17 @@ class Gains(NamedTuple):
     adapt_mask: Optional[tuple] = None
 
 
-def track(g: Gains, eta, nu, nu_dot, eta_d, nu_d, nu_dot_d) -> tuple:
+def track(g: Gains, eta, nu, nu_dot, eta_d, nu_d, nu_dot_d, earth_d=None) -> tuple:
     """
     Return the earth-fixed tracking terms of one step (floats or rows, see module docstring).
 
     The depth-by-pitch outer loop (``g.dbp``) replaces the desired pitch: an underactuated
     vehicle reaches depth by pitching while it moves forward; NED z points down, so a vehicle
     too deep (e_z > 0) pitches up.
+
+    ``earth_d``, when not None, is the lists ``(q_dot_d, q_ddot_d)`` of
+    `desired_to_earth` (eta_d, nu_d, nu_dot_d), converted by the caller (then ``nu_d`` and
+    ``nu_dot_d`` are not read); the depth-by-pitch loop changes them.
 
     Returns
     -------
@@ -181,7 +185,8 @@ def track(g: Gains, eta, nu, nu_dot, eta_d, nu_d, nu_dot_d) -> tuple:
     """
     f = _frame(eta[3], eta[4], eta[5])
     q_dot, q_ddot = _earth(f, nu, nu_dot)
-    q_dot_d, q_ddot_d = _earth(_frame(eta_d[3], eta_d[4], eta_d[5]), nu_d, nu_dot_d)
+    q_dot_d, q_ddot_d = earth_d if earth_d is not None else _earth(
+        _frame(eta_d[3], eta_d[4], eta_d[5]), nu_d, nu_dot_d)
     if g.dbp is not None:
         kp, kd, lim, on = g.dbp
         theta_d = _clip(kp * (eta[2] - eta_d[2]) + kd * (q_dot[2] - q_dot_d[2]), lim)
@@ -276,12 +281,13 @@ class StepCore:
     adaptation), `extra_term` and `post_step`.
     """
 
-    def _step(self, dt, eta, nu, nu_dot, eta_d, nu_d, nu_dot_d) -> ControlOutput:
+    def _step(self, dt, eta, nu, nu_dot, eta_d, nu_d, nu_dot_d, earth_d=None) -> ControlOutput:
         g = self._g
         eta_a = eta if type(eta) is np.ndarray else np.asarray(eta, dtype=float)
+        body_d = (_comp(nu_d), _comp(nu_dot_d), None) if earth_d is None else (
+            None, None, [_comp(earth_d[0]), _comp(earth_d[1])])
         f, e, s, u_ff, u_pd, q_dot, q_ddot = track(
-            g, _comp(eta_a), _comp(nu), _comp(nu_dot), _comp(eta_d), _comp(nu_d),
-            _comp(nu_dot_d))
+            g, _comp(eta_a), _comp(nu), _comp(nu_dot), _comp(eta_d), *body_d)
         q_dot_a, q_ddot_a, s_a = np.array(q_dot), np.array(q_ddot), np.array(s)
         u_x = self.extra_term(eta_a, q_dot_a, q_ddot_a, s_a)
         ux = _comp(u_x)

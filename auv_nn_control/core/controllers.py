@@ -166,14 +166,17 @@ class Controller(StepCore):
         return np.zeros(6)
 
     def update(self, dt: Optional[float], eta: np.ndarray, nu: np.ndarray, nu_dot: np.ndarray,
-               eta_d: np.ndarray, nu_d: np.ndarray, nu_dot_d: np.ndarray) -> ControlOutput:
+               eta_d: np.ndarray, nu_d: np.ndarray, nu_dot_d: np.ndarray,
+               earth_d: Optional[tuple] = None) -> ControlOutput:
         """
         Compute one step from measured (one sample old) and desired pose, body velocity, accel.
 
         ``dt`` (s) is the time since the previous step; None (first step) or a value outside
-        (0, dt_max] computes the output but skips adaptation.
+        (0, dt_max] computes the output but skips adaptation.  ``earth_d``, optional, is
+        ``desired_to_earth(eta_d, nu_d, nu_dot_d)`` when the caller has it already (a loop
+        that converts many steps at once); the step uses it instead of converting again.
         """
-        return self._step(dt, eta, nu, nu_dot, eta_d, nu_d, nu_dot_d)
+        return self._step(dt, eta, nu, nu_dot, eta_d, nu_d, nu_dot_d, earth_d)
 
 
 class PDController(Controller):

@@ -37,7 +37,7 @@ with the same disturbance classes (`auv_sim.disturbances`) and the same supervis
 
 from typing import Callable, Optional, Sequence
 
-from auv_nn_control.core.control_law import desired_to_body
+from auv_nn_control.core.control_law import desired_to_body, desired_to_earth
 from auv_nn_control.core.sensing import AccelSource
 from auv_nn_control.core.supervisor import Supervisor
 from auv_sim.batch import BatchPlant, VehicleBatch
@@ -55,11 +55,14 @@ DESIRED_CHUNK = 1000
 
 def _desired(trajectory, dt: float, k0: int, k1: int) -> tuple:
     """
-    Return the samples of steps ``k0 <= k < k1`` and their body form, arrays (k1 - k0, 6).
+    Return the samples of steps ``k0 <= k < k1`` and the desired motion the controller sees.
 
-    ``trajectory.sample`` is a function of t alone; `desired_to_body` converts the samples
-    as rows (6, n), the same operations on each component as one sample at a time.  A
-    singular desired attitude raises the error of its sample.
+    Returns the list of ``trajectory.sample(t_k)``, then arrays (k1 - k0, 6): ``nu_d`` and
+    ``nu_dot_d`` (`desired_to_body`, as on the topic), ``q_dot_d`` and ``q_ddot_d`` (their
+    `desired_to_earth`, the controller's conversion back).  ``trajectory.sample`` is a
+    function of t alone; both conversions run on rows (6, n), the same operations on each
+    component as one sample at a time.  A singular desired attitude raises the error of its
+    sample.
     """
     sample = trajectory.sample
     samples = [sample(k * dt) for k in range(k0, k1)]
@@ -70,7 +73,8 @@ def _desired(trajectory, dt: float, k0: int, k1: int) -> tuple:
         for x in samples:   # raise the error of the first singular sample
             desired_to_body(*x)
         raise
-    return samples, *(np.ascontiguousarray(a.T) for a in body)
+    earth = desired_to_earth(rows[0], *body)
+    return samples, *(np.ascontiguousarray(a.T) for a in (*body, *earth))
 
 
 def closed_loop(plant, control: Callable, trajectory, dt: float, steps: int,
@@ -85,8 +89,8 @@ def closed_loop(plant, control: Callable, trajectory, dt: float, steps: int,
     plant : SinglePlantIO or BatchPlantIO
         The vehicle(s), sensors and actuators.
     control : callable
-        ``control(dt, eta, nu, nu_dot, eta_d, nu_d, nu_dot_d) -> ControlOutput`` (a
-        controller's ``update`` or ``update_rows``).
+        ``control(dt, eta, nu, nu_dot, eta_d, nu_d, nu_dot_d, earth_d=...) -> ControlOutput``
+        (a controller's ``update`` or ``update_rows``).
     trajectory : object
         Gives ``sample(t) -> (eta_d, q_dot_d, q_ddot_d)``.
     dt : float
@@ -114,10 +118,9 @@ def closed_loop(plant, control: Callable, trajectory, dt: float, steps: int,
     for k in range(steps):
         if k == k1:
             k0, k1 = k, min(k + DESIRED_CHUNK, steps)
-            samples, nu_ds, nu_dot_ds = _desired(trajectory, dt, k0, k1)
-        t = k * dt
-        eta_d, q_dot_d, q_ddot_d = samples[k - k0]
-        nu_d, nu_dot_d = nu_ds[k - k0], nu_dot_ds[k - k0]
+            samples, nu_ds, nu_dot_ds, *earth_ds = _desired(trajectory, dt, k0, k1)
+        t, i = k * dt, k - k0
+        eta_d, q_dot_d, q_ddot_d = samples[i]
         truth = truth_of()
         meas = measure(k, t, truth, dt)
         if meas is not None and source is not None:
@@ -126,7 +129,8 @@ def closed_loop(plant, control: Callable, trajectory, dt: float, steps: int,
             out = None
             tau = supervisor.missing(t, plant.zero)
         else:
-            out = control(measured(t), *meas, *desired(eta_d, nu_d, nu_dot_d))
+            out = control(measured(t), *meas, *desired(eta_d, nu_ds[i], nu_dot_ds[i]),
+                          earth_d=desired(earth_ds[0][i], earth_ds[1][i]))
             tau = out.tau
             command(tau)
         step(k, tau, dt)
@@ -179,9 +183,9 @@ class SinglePlantIO:
         return eta, nu, source.at(t, eta, nu, nu_dot, *imu)
 
     @staticmethod
-    def desired(eta_d, nu_d, nu_dot_d) -> tuple:
-        """Return the desired motion in the controller's layout."""
-        return eta_d, nu_d, nu_dot_d
+    def desired(*parts) -> tuple:
+        """Return the parts of the desired motion in the controller's layout."""
+        return parts
 
     def step(self, k: int, tau: np.ndarray, dt: float) -> None:
         """Integrate one period under ``tau``."""
@@ -265,9 +269,9 @@ class BatchPlantIO:
         return eta, nu, np.ascontiguousarray(source.at(t, eta.T, nu.T, nu_dot.T, *imu).T)
 
     @staticmethod
-    def desired(eta_d, nu_d, nu_dot_d) -> tuple:
-        """Return the desired motion as one column (6, 1), broadcast over the runs."""
-        return eta_d[:, None], nu_d[:, None], nu_dot_d[:, None]
+    def desired(*parts) -> tuple:
+        """Return the parts of the desired motion as columns (6, 1), broadcast over the runs."""
+        return tuple(p[:, None] for p in parts)
 
     def step(self, k: int, tau: np.ndarray, dt: float) -> None:
         """Delay the command and integrate one period (the plant actuates and disturbs)."""

@@ -27,8 +27,8 @@ import pickle
 
 from auv_nn_control.core.adaptation import AdaptationConfig
 from auv_nn_control.core.controllers import (
-    ControllerConfig, ControllerError, LPNNController, make_controller, PDController,
-    SMCController)
+    ControllerConfig, ControllerError, desired_to_earth, LPNNController, make_controller,
+    PDController, SMCController)
 from auv_sim.kinematics import J, J_dot
 import numpy as np
 import pytest
@@ -340,6 +340,25 @@ def test_a_copied_controller_steps_as_the_original(duplicate, rng):
         assert np.array_equal(a.tau, b.tau) and np.array_equal(a.u_nn, b.u_nn)
         assert np.array_equal(twin.phi, ctrl.phi) and np.array_equal(twin.W, ctrl.W)
         assert np.allclose(twin.phi, phi_ref(st['q'], a.q_dot, a.q_ddot), rtol=1e-12)
+
+
+@pytest.mark.parametrize('kind', ['lpnn', 'smc', 'pd'])
+@pytest.mark.parametrize('depth_kp', [0.0, 0.2])
+def test_given_earth_form_of_the_desired_motion_gives_the_same_step(kind, depth_kp, rng):
+    """Check update with earth_d = desired_to_earth(...) equals the step that converts."""
+    cfg = full_config(kind, depth_kp=depth_kp, depth_kd=0.1)
+    a, b = make_controller(cfg), make_controller(cfg)
+    for dt in (None, 0.01, 0.01):
+        st = random_state(rng)
+        eta_d, nu_d, nu_dot_d = st['args'][3:]
+        earth_d = desired_to_earth(eta_d, nu_d, nu_dot_d)
+        oa, ob = a.update(dt, *st['args']), b.update(dt, *st['args'], earth_d=earth_d)
+        for key in ('tau', 'tau_cmd', 'u_ff', 'u_pd', 'u_nn', 'e', 's', 'weight_norms'):
+            assert np.array_equal(getattr(oa, key), getattr(ob, key)), key
+        assert np.array_equal(earth_d[0], desired_to_earth(eta_d, nu_d, nu_dot_d)[0])
+    assert np.array_equal(getattr(a, 'W', 0.0), getattr(b, 'W', 0.0))
+    other = make_controller(cfg).update(None, *st['args'], earth_d=(earth_d[0] + 0.1, earth_d[1]))
+    assert not np.allclose(other.s, oa.s)   # the given earth form is the one used
 
 
 def test_make_controller_builds_each_kind():
