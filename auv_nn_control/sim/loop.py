@@ -49,33 +49,6 @@ import numpy as np
 
 __all__ = ['BatchPlantIO', 'SinglePlantIO', 'BatchStats', 'closed_loop', 'DESIRED_CHUNK']
 
-#: Steps whose desired motion `closed_loop` converts to body form in one call.
-DESIRED_CHUNK = 1000
-
-
-def _desired(trajectory, dt: float, k0: int, k1: int) -> tuple:
-    """
-    Return the samples of steps ``k0 <= k < k1`` and the desired motion the controller sees.
-
-    Returns the list of ``trajectory.sample(t_k)``, then arrays (k1 - k0, 6): ``nu_d`` and
-    ``nu_dot_d`` (`desired_to_body`, as on the topic), ``q_dot_d`` and ``q_ddot_d`` (their
-    `desired_to_earth`, the controller's conversion back).  ``trajectory.sample`` is a
-    function of t alone; both conversions run on rows (6, n), the same operations on each
-    component as one sample at a time.  A singular desired attitude raises the error of its
-    sample.
-    """
-    sample = trajectory.sample
-    samples = [sample(k * dt) for k in range(k0, k1)]
-    rows = [np.array(part).T for part in zip(*samples)]
-    try:
-        body = desired_to_body(*rows)
-    except KinematicsError:
-        for x in samples:   # raise the error of the first singular sample
-            desired_to_body(*x)
-        raise
-    earth = desired_to_earth(rows[0], *body)
-    return samples, *(np.ascontiguousarray(a.T) for a in (*body, *earth))
-
 
 def closed_loop(plant, control: Callable, trajectory, dt: float, steps: int,
                 supervisor: Supervisor, observe: Callable,
@@ -137,6 +110,34 @@ def closed_loop(plant, control: Callable, trajectory, dt: float, steps: int,
         observe(k, t, truth, eta_d, q_dot_d, out, tau)
         if progress is not None and (k + 1) % every == 0:
             progress(k + 1)
+
+
+#: Steps whose desired motion `closed_loop` converts to body form in one call.
+DESIRED_CHUNK = 1000
+
+
+def _desired(trajectory, dt: float, k0: int, k1: int) -> tuple:
+    """
+    Return the samples of steps ``k0 <= k < k1`` and the desired motion the controller sees.
+
+    Returns the list of ``trajectory.sample(t_k)``, then arrays (k1 - k0, 6): ``nu_d`` and
+    ``nu_dot_d`` (`desired_to_body`, as on the topic), ``q_dot_d`` and ``q_ddot_d`` (their
+    `desired_to_earth`, the controller's conversion back).  ``trajectory.sample`` is a
+    function of t alone; both conversions run on rows (6, n), the same operations on each
+    component as one sample at a time.  A singular desired attitude raises the error of its
+    sample.
+    """
+    sample = trajectory.sample
+    samples = [sample(k * dt) for k in range(k0, k1)]
+    rows = [np.array(part).T for part in zip(*samples)]
+    try:
+        body = desired_to_body(*rows)
+    except KinematicsError:
+        for x in samples:   # raise the error of the first singular sample
+            desired_to_body(*x)
+        raise
+    earth = desired_to_earth(rows[0], *body)
+    return samples, *(np.ascontiguousarray(a.T) for a in (*body, *earth))
 
 
 class SinglePlantIO:
