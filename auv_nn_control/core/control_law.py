@@ -40,7 +40,7 @@ results equal the matrix form (`auv_sim.kinematics.J`, ``J_dot``) to rounding.
 
 from dataclasses import dataclass
 import math
-from operator import add
+from operator import add, mul
 from typing import NamedTuple, Optional
 
 from auv_nn_control.core.basis import BasisBuffer
@@ -238,7 +238,7 @@ def adaptation_error(g: Gains, f: Frame, s: list) -> list:
     """
     if g.adapt_mask is None:
         return s
-    return j_times(f, [b * v for b, v in zip(g.adapt_mask, j_inv_times(f, s))])
+    return j_times(f, list(map(mul, g.adapt_mask, j_inv_times(f, s))))
 
 
 def sliding_term(g: Gains, s: list) -> list:
