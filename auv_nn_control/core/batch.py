@@ -29,7 +29,7 @@ from dataclasses import dataclass
 from typing import Optional, Sequence, Tuple
 
 from auv_nn_control.core.adaptation import adapt_weights, AdaptationLaw
-from auv_nn_control.core.basis import basis_into, N_BASIS
+from auv_nn_control.core.basis import basis_into, BasisBuffer, N_BASIS
 from auv_nn_control.core.control_law import (
     ControlOutput, desired_to_body, desired_to_earth, Gains, nn_term, sliding_term, StepCore)
 from auv_nn_control.core.controllers import CONTROLLER_KINDS, ControllerConfig, ControllerError
@@ -258,6 +258,7 @@ class BatchController(StepCore):
         self.W = np.zeros((self.n, N_BASIS, 6))
         self.frozen = np.zeros(self.n, dtype=bool)
         self._phi = np.zeros((self.n, N_BASIS))
+        self._basis = BasisBuffer(self._phi)
 
     @property
     def _idle(self) -> np.ndarray:
@@ -280,7 +281,7 @@ class BatchController(StepCore):
         if self.kind == 'smc':
             return np.array(sliding_term(self._g, list(s)))
         if self.kind == 'lpnn':
-            return nn_term(self._phi, self.W, q, q_dot, q_ddot)
+            return nn_term(self._basis, self.W, q, q_dot, q_ddot)
         return np.zeros_like(s)
 
     def post_step(self, s, dt, saturated, active=True) -> np.ndarray:
@@ -293,7 +294,7 @@ class BatchController(StepCore):
 
     def update_rows(self, dt: Optional[float], eta: np.ndarray, nu: np.ndarray,
                     nu_dot: np.ndarray, eta_d: np.ndarray, nu_d: np.ndarray,
-                    nu_dot_d: np.ndarray) -> ControlOutput:
+                    nu_dot_d: np.ndarray, earth_d: Optional[tuple] = None) -> ControlOutput:
         """
         Compute one step of every run, component-major.
 
@@ -305,6 +306,9 @@ class BatchController(StepCore):
             Measured poses, body velocities and body accelerations.
         eta_d, nu_d, nu_dot_d : ndarray, shape (6, N) or (6, 1)
             Desired motion (broadcast over the runs when one column).
+        earth_d : tuple, optional
+            ``desired_to_earth(eta_d, nu_d, nu_dot_d)``, same shapes, when the caller has it
+            (`auv_nn_control.core.controllers.Controller.update`).
 
         Returns
         -------
@@ -312,7 +316,7 @@ class BatchController(StepCore):
             Rows ``(6, N)`` (``saturated``, ``adapted`` ``(N,)``, ``weight_norms`` (N, 6)).
 
         """
-        return self._step(dt, eta, nu, nu_dot, eta_d, nu_d, nu_dot_d)
+        return self._step(dt, eta, nu, nu_dot, eta_d, nu_d, nu_dot_d, earth_d)
 
     def update(self, dt: Optional[float], eta: np.ndarray, nu: np.ndarray, nu_dot: np.ndarray,
                eta_d: np.ndarray, nu_d: np.ndarray, nu_dot_d: np.ndarray) -> BatchControlOutput:

@@ -40,9 +40,10 @@ results equal the matrix form (`auv_sim.kinematics.J`, ``J_dot``) to rounding.
 
 from dataclasses import dataclass
 import math
+from operator import add, mul
 from typing import NamedTuple, Optional
 
-from auv_nn_control.core.basis import basis_into
+from auv_nn_control.core.basis import BasisBuffer
 from auv_sim.kinematics import (
     Frame, frame, frame_rows, j_dot_times, j_inv_times, j_t_times, j_times)
 import numpy as np
@@ -116,8 +117,7 @@ def _earth(f: Frame, nu: list, nu_dot: list) -> tuple:
     """Return ``(q_dot, q_ddot)`` = ``(J nu, J_dot nu + J nu_dot)`` as lists."""
     q_dot = list(j_times(f, nu))
     jd = j_dot_times(f, nu, nu)
-    acc = j_times(f, nu_dot)
-    return q_dot, [jd[i] + acc[i] for i in range(6)]
+    return q_dot, list(map(add, jd, j_times(f, nu_dot)))
 
 
 def desired_to_body(eta_d: np.ndarray, eta_dot_d: np.ndarray, eta_ddot_d: np.ndarray):
@@ -129,7 +129,7 @@ def desired_to_body(eta_d: np.ndarray, eta_dot_d: np.ndarray, eta_ddot_d: np.nda
     eta = _comp(eta_d)
     f = _frame(eta[3], eta[4], eta[5])
     nu = j_inv_times(f, _comp(eta_dot_d))
-    jd = _earth(f, nu, (0.0,) * 6)[1]
+    jd = j_dot_times(f, nu, nu)   # eta_ddot = J_dot nu + J nu_dot
     a = _comp(eta_ddot_d)
     nu_dot = j_inv_times(f, [a[i] - jd[i] for i in range(6)])
     return np.array(nu), np.array(nu_dot)
@@ -164,13 +164,17 @@ class Gains(NamedTuple):
     adapt_mask: Optional[tuple] = None
 
 
-def track(g: Gains, eta, nu, nu_dot, eta_d, nu_d, nu_dot_d) -> tuple:
+def track(g: Gains, eta, nu, nu_dot, eta_d, nu_d, nu_dot_d, earth_d=None) -> tuple:
     """
     Return the earth-fixed tracking terms of one step (floats or rows, see module docstring).
 
     The depth-by-pitch outer loop (``g.dbp``) replaces the desired pitch: an underactuated
     vehicle reaches depth by pitching while it moves forward; NED z points down, so a vehicle
     too deep (e_z > 0) pitches up.
+
+    ``earth_d``, when not None, is the lists ``(q_dot_d, q_ddot_d)`` of
+    `desired_to_earth` (eta_d, nu_d, nu_dot_d), converted by the caller (then ``nu_d`` and
+    ``nu_dot_d`` are not read); the depth-by-pitch loop changes them.
 
     Returns
     -------
@@ -181,7 +185,8 @@ def track(g: Gains, eta, nu, nu_dot, eta_d, nu_d, nu_dot_d) -> tuple:
     """
     f = _frame(eta[3], eta[4], eta[5])
     q_dot, q_ddot = _earth(f, nu, nu_dot)
-    q_dot_d, q_ddot_d = _earth(_frame(eta_d[3], eta_d[4], eta_d[5]), nu_d, nu_dot_d)
+    q_dot_d, q_ddot_d = earth_d if earth_d is not None else _earth(
+        _frame(eta_d[3], eta_d[4], eta_d[5]), nu_d, nu_dot_d)
     if g.dbp is not None:
         kp, kd, lim, on = g.dbp
         theta_d = _clip(kp * (eta[2] - eta_d[2]) + kd * (q_dot[2] - q_dot_d[2]), lim)
@@ -233,7 +238,7 @@ def adaptation_error(g: Gains, f: Frame, s: list) -> list:
     """
     if g.adapt_mask is None:
         return s
-    return j_times(f, [b * v for b, v in zip(g.adapt_mask, j_inv_times(f, s))])
+    return j_times(f, list(map(mul, g.adapt_mask, j_inv_times(f, s))))
 
 
 def sliding_term(g: Gains, s: list) -> list:
@@ -241,15 +246,15 @@ def sliding_term(g: Gains, s: list) -> list:
     return [k * _sat(x, b) for k, b, x in zip(g.neg_k_rb, g.boundary, s)]
 
 
-def nn_term(phi: np.ndarray, W: np.ndarray, q: np.ndarray, q_dot: np.ndarray,
+def nn_term(basis: BasisBuffer, W: np.ndarray, q: np.ndarray, q_dot: np.ndarray,
             q_ddot: np.ndarray) -> np.ndarray:
     """
-    Return ``-W_hat^T phi`` with ``phi`` filled by `auv_nn_control.core.basis.basis_into`.
+    Return ``-W_hat^T phi`` with ``phi`` filled by `auv_nn_control.core.basis.BasisBuffer`.
 
     Parameters
     ----------
-    phi : ndarray, shape (68,) or (N, 68)
-        The basis buffer, filled in place.
+    basis : BasisBuffer
+        The basis buffer, phi (68,) or (N, 68), filled in place.
     W : ndarray, shape (68, 6) or (N, 68, 6)
         The weights.
     q, q_dot, q_ddot : ndarray, shape (6,) or rows (6, N)
@@ -260,7 +265,7 @@ def nn_term(phi: np.ndarray, W: np.ndarray, q: np.ndarray, q_dot: np.ndarray,
     ndarray, shape (6,) or rows (6, N)
 
     """
-    basis_into(phi, q.T, q_dot.T, q_ddot.T)
+    phi = basis.fill(q.T, q_dot.T, q_ddot.T)
     if phi.ndim == 1:
         return -(phi @ W)
     return -(phi[:, None, :] @ W)[:, 0, :].T
@@ -276,12 +281,13 @@ class StepCore:
     adaptation), `extra_term` and `post_step`.
     """
 
-    def _step(self, dt, eta, nu, nu_dot, eta_d, nu_d, nu_dot_d) -> ControlOutput:
+    def _step(self, dt, eta, nu, nu_dot, eta_d, nu_d, nu_dot_d, earth_d=None) -> ControlOutput:
         g = self._g
         eta_a = eta if type(eta) is np.ndarray else np.asarray(eta, dtype=float)
+        body_d = (_comp(nu_d), _comp(nu_dot_d), None) if earth_d is None else (
+            None, None, [_comp(earth_d[0]), _comp(earth_d[1])])
         f, e, s, u_ff, u_pd, q_dot, q_ddot = track(
-            g, _comp(eta_a), _comp(nu), _comp(nu_dot), _comp(eta_d), _comp(nu_d),
-            _comp(nu_dot_d))
+            g, _comp(eta_a), _comp(nu), _comp(nu_dot), _comp(eta_d), *body_d)
         q_dot_a, q_ddot_a, s_a = np.array(q_dot), np.array(q_ddot), np.array(s)
         u_x = self.extra_term(eta_a, q_dot_a, q_ddot_a, s_a)
         ux = _comp(u_x)
@@ -293,7 +299,7 @@ class StepCore:
         else:
             adapted = self._idle
         self.steps += 1
-        return ControlOutput(tau=np.array(tau), tau_cmd=np.array(tau_cmd), u_ff=np.array(u_ff),
-                             u_pd=np.array(u_pd), u_nn=u_x, e=np.array(e), s=s_a,
-                             q_dot=q_dot_a, q_ddot=q_ddot_a, saturated=saturated,
-                             adapted=adapted, weight_norms=self.weight_norms)
+        # positional, in the order of the fields
+        return ControlOutput(np.array(tau), np.array(tau_cmd), np.array(u_ff), np.array(u_pd),
+                             u_x, np.array(e), s_a, q_dot_a, q_ddot_a, saturated, adapted,
+                             self.weight_norms)

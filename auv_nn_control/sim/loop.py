@@ -17,7 +17,9 @@ The one sampled-data closed loop: plant + controller + trajectory, one vehicle o
 
 Each step k at ``t_k = k dt``:
 
-1. the trajectory gives the desired motion at t_k (sent in body form, as on the topic);
+1. the trajectory gives the desired motion at t_k (sent in body form, as on the topic;
+   sampled and converted `DESIRED_CHUNK` steps at a time, the trajectory being a function
+   of t);
 2. the sensors measure the plant at t_k: eta, nu and nu_dot (nu_dot evaluated at the state
    under the previous wrench: one sample old) with the odometry noise, and the IMU
    (`auv_sim.sensors.ImuModel`, every step, as the plant node publishes it); the controller's
@@ -35,17 +37,17 @@ with the same disturbance classes (`auv_sim.disturbances`) and the same supervis
 
 from typing import Callable, Optional, Sequence
 
-from auv_nn_control.core.control_law import desired_to_body
+from auv_nn_control.core.control_law import desired_to_body, desired_to_earth
 from auv_nn_control.core.sensing import AccelSource
 from auv_nn_control.core.supervisor import Supervisor
 from auv_sim.batch import BatchPlant, VehicleBatch
 from auv_sim.disturbances import Event, OceanCurrent, SensorNoise, WrenchPulse
-from auv_sim.kinematics import COS_THETA_MIN
+from auv_sim.kinematics import COS_THETA_MIN, KinematicsError
 from auv_sim.sensors import ImuModel
 from auv_sim.simulator import Plant
 import numpy as np
 
-__all__ = ['BatchPlantIO', 'SinglePlantIO', 'BatchStats', 'closed_loop']
+__all__ = ['BatchPlantIO', 'SinglePlantIO', 'BatchStats', 'closed_loop', 'DESIRED_CHUNK']
 
 #: Threads of the batched plant in a closed loop.  The plant is a tenth of a closed-loop step
 #: (the controller's numpy is the rest, in this thread); on a shared machine a second thread
@@ -67,8 +69,8 @@ def closed_loop(plant, control: Callable, trajectory, dt: float, steps: int,
     plant : SinglePlantIO or BatchPlantIO
         The vehicle(s), sensors and actuators.
     control : callable
-        ``control(dt, eta, nu, nu_dot, eta_d, nu_d, nu_dot_d) -> ControlOutput`` (a
-        controller's ``update`` or ``update_rows``).
+        ``control(dt, eta, nu, nu_dot, eta_d, nu_d, nu_dot_d, earth_d=...) -> ControlOutput``
+        (a controller's ``update`` or ``update_rows``).
     trajectory : object
         Gives ``sample(t) -> (eta_d, q_dot_d, q_ddot_d)``.
     dt : float
@@ -90,25 +92,59 @@ def closed_loop(plant, control: Callable, trajectory, dt: float, steps: int,
     every = max(1, steps // 50)
     if source is not None and source.kind == 'topic':
         source = None
+    truth_of, measure, desired, step = plant.truth, plant.measure, plant.desired, plant.step
+    measured, command = supervisor.measured, supervisor.command
+    k0 = k1 = 0
     for k in range(steps):
-        t = k * dt
-        eta_d, q_dot_d, q_ddot_d = trajectory.sample(t)
-        nu_d, nu_dot_d = desired_to_body(eta_d, q_dot_d, q_ddot_d)
-        truth = plant.truth()
-        meas = plant.measure(k, t, truth, dt)
+        if k == k1:
+            k0, k1 = k, min(k + DESIRED_CHUNK, steps)
+            samples, nu_ds, nu_dot_ds, *earth_ds = _desired(trajectory, dt, k0, k1)
+        t, i = k * dt, k - k0
+        eta_d, q_dot_d, q_ddot_d = samples[i]
+        truth = truth_of()
+        meas = measure(k, t, truth, dt)
         if meas is not None and source is not None:
             meas = plant.sensed(source, t, meas)
         if meas is None:
             out = None
             tau = supervisor.missing(t, plant.zero)
         else:
-            out = control(supervisor.measured(t), *meas, *plant.desired(eta_d, nu_d, nu_dot_d))
+            out = control(measured(t), *meas, *desired(eta_d, nu_ds[i], nu_dot_ds[i]),
+                          earth_d=desired(earth_ds[0][i], earth_ds[1][i]))
             tau = out.tau
-            supervisor.command(tau)
-        plant.step(k, tau, dt)
+            command(tau)
+        step(k, tau, dt)
         observe(k, t, truth, eta_d, q_dot_d, out, tau)
         if progress is not None and (k + 1) % every == 0:
             progress(k + 1)
+
+
+#: Steps whose desired motion `closed_loop` converts to body form in one call.
+DESIRED_CHUNK = 1000
+
+
+def _desired(trajectory, dt: float, k0: int, k1: int) -> tuple:
+    """
+    Return the samples of steps ``k0 <= k < k1`` and the desired motion the controller sees.
+
+    Returns the list of ``trajectory.sample(t_k)``, then arrays (k1 - k0, 6): ``nu_d`` and
+    ``nu_dot_d`` (`desired_to_body`, as on the topic), ``q_dot_d`` and ``q_ddot_d`` (their
+    `desired_to_earth`, the controller's conversion back).  ``trajectory.sample`` is a
+    function of t alone; both conversions run on rows (6, n), the same operations on each
+    component as one sample at a time.  A singular desired attitude raises the error of its
+    sample.
+    """
+    sample = trajectory.sample
+    samples = [sample(k * dt) for k in range(k0, k1)]
+    rows = [np.array(part).T for part in zip(*samples)]
+    try:
+        body = desired_to_body(*rows)
+    except KinematicsError:
+        for x in samples:   # raise the error of the first singular sample
+            desired_to_body(*x)
+        raise
+    earth = desired_to_earth(rows[0], *body)
+    return samples, *(np.ascontiguousarray(a.T) for a in (*body, *earth))
 
 
 class SinglePlantIO:
@@ -155,9 +191,9 @@ class SinglePlantIO:
         return eta, nu, source.at(t, eta, nu, nu_dot, *imu)
 
     @staticmethod
-    def desired(eta_d, nu_d, nu_dot_d) -> tuple:
-        """Return the desired motion in the controller's layout."""
-        return eta_d, nu_d, nu_dot_d
+    def desired(*parts) -> tuple:
+        """Return the parts of the desired motion in the controller's layout."""
+        return parts
 
     def step(self, k: int, tau: np.ndarray, dt: float) -> None:
         """Integrate one period under ``tau``."""
@@ -242,9 +278,9 @@ class BatchPlantIO:
         return eta, nu, np.ascontiguousarray(source.at(t, eta.T, nu.T, nu_dot.T, *imu).T)
 
     @staticmethod
-    def desired(eta_d, nu_d, nu_dot_d) -> tuple:
-        """Return the desired motion as one column (6, 1), broadcast over the runs."""
-        return eta_d[:, None], nu_d[:, None], nu_dot_d[:, None]
+    def desired(*parts) -> tuple:
+        """Return the parts of the desired motion as columns (6, 1), broadcast over the runs."""
+        return tuple(p[:, None] for p in parts)
 
     def step(self, k: int, tau: np.ndarray, dt: float) -> None:
         """Delay the command and integrate one period (the plant actuates and disturbs)."""
