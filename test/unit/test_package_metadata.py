@@ -34,6 +34,7 @@ OWN = {'auv_nn_control', 'auv_sim'}
 # mcap-ros2-support installs it.
 KEYS = {
     'numpy': 'python3-numpy',
+    'numba': 'python3-numba',
     'yaml': 'python3-yaml',
     'matplotlib': 'python3-matplotlib',
     'mcap': 'mcap-ros2-support',
