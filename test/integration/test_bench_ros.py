@@ -58,8 +58,13 @@ def test_latency_rows():
     """The controller node and the echo anchor answer the probe at both rates."""
     rows = bench_ros.bench_latency(True, blocks=1, seconds=0.4)
     _check(rows, 6, 1.0, 1e6)   # us: above 1 us, below one second
-    p99 = [r for r in rows if r['row'].endswith('100 Hz, p99')]
-    assert len(p99) == 1 and p99[0]['goal'] == '<= 1000'
+    for rate in ('100', '1000'):
+        p50, p99 = (next(r for r in rows if r['row'].endswith(f' {rate} Hz, {q}'))
+                    for q in ('p50', 'p99'))
+        assert p50['goal'] == '<= 1.5x echo'
+        assert p50['met'] is (p50['value'] <= 1.5 * p50['anchor'])
+        assert p99['goal'] == '<= echo + 300'
+        assert p99['met'] is (p99['value'] <= p99['anchor'] + 300.0)
     assert all(r['samples'] >= 20 for r in rows)
 
 

@@ -21,7 +21,8 @@ zero-order hold) and times odom publish -> wrench receipt with ``time.perf_count
 matched by stamp.  The anchor is `EchoNode`, a separate process that answers the same
 odom/accel pair with a prepared wrench and computes nothing.  The two targets alternate in
 blocks; the row value is the percentile over all samples pooled, the JSON ``values`` hold
-the per-block percentiles.  Goal: p99 <= 1 ms at 100 Hz.
+the per-block percentiles.  Goal, at both rates: p50 <= `P50_RATIO` times the echo's p50 and
+p99 <= the echo's p99 + `P99_MARGIN_US` (pooled values).
 """
 
 from pathlib import Path
@@ -45,8 +46,12 @@ import rclpy
 from rclpy.node import Node
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
-__all__ = ['EchoNode', 'bench_latency', 'stamp_of']
+__all__ = ['EchoNode', 'P50_RATIO', 'P99_MARGIN_US', 'bench_latency', 'goal_of', 'stamp_of']
 
+#: Goal: the controller's p50 at most this many times the echo's p50 ...
+P50_RATIO = 1.5
+#: ... and its p99 at most the echo's p99 plus this, us.
+P99_MARGIN_US = 300.0
 _STAMP = struct.Struct('<iI')
 _NS = {'ctl': '/bench_ctl', 'echo': '/bench_echo'}
 
@@ -162,8 +167,17 @@ def _run_block(ex, probe: _Probe, ns: str, rate: float, n: int, record: bool = T
     return lost
 
 
-def _latency_rows(rate: float, blocks: Dict[str, List[List[int]]], lost: Dict[str, int],
-                  goal_p99_us: Optional[float]) -> List[dict]:
+def goal_of(label: str, value: float, anchor: float) -> Tuple[str, Optional[bool]]:
+    """Return ``(goal text, met)`` of a row from its pooled value and the echo's (us)."""
+    if label == 'p50':
+        return f'<= {P50_RATIO:g}x echo', value <= P50_RATIO * anchor
+    if label == 'p99':
+        return f'<= echo + {P99_MARGIN_US:g}', value <= anchor + P99_MARGIN_US
+    return '', None
+
+
+def _latency_rows(rate: float, blocks: Dict[str, List[List[int]]],
+                  lost: Dict[str, int]) -> List[dict]:
     """Return the p50, p99 and max rows of one rate from the per-block samples (ns)."""
     rows = []
     pooled = {k: np.concatenate([np.asarray(b, dtype=float) for b in v]) / 1e3
@@ -171,18 +185,14 @@ def _latency_rows(rate: float, blocks: Dict[str, List[List[int]]], lost: Dict[st
     for label, q in (('p50', 50.0), ('p99', 99.0), ('max', 100.0)):
         vals, anch = ([float(np.percentile(np.asarray(b) / 1e3, q)) for b in blocks[k]]
                       for k in ('ctl', 'echo'))
-        goal, met = '', None
-        if goal_p99_us is not None and label == 'p99':
-            goal = f'<= {goal_p99_us:g}'
-            met = float(np.percentile(pooled['ctl'], q)) <= goal_p99_us
+        value, anchor = (float(np.percentile(pooled[k], q)) for k in ('ctl', 'echo'))
+        goal, met = goal_of(label, value, anchor)
         r = row(f'controller node latency, real time {rate:g} Hz, {label}', 'us', vals, anch,
                 goal, met, higher_is_better=False, samples=int(pooled['ctl'].size),
                 lost=lost['ctl'], anchor_samples=int(pooled['echo'].size),
                 anchor_lost=lost['echo'],
                 anchor_note='echo node in its own process (no computation)')
-        r['value'] = float(np.percentile(pooled['ctl'], q))
-        r['anchor'] = float(np.percentile(pooled['echo'], q))
-        r['ratio'] = r['anchor'] / r['value']
+        r['value'], r['anchor'], r['ratio'] = value, anchor, anchor / value
         rows.append(r)
     return rows
 
@@ -243,7 +253,7 @@ def _measure(ex, probe: _Probe, rate: float, blocks: int, seconds: float) -> Lis
             first = len(probe.lat[_NS[k]])
             lost[k] += _run_block(ex, probe, _NS[k], rate, n)
             res[k].append(probe.lat[_NS[k]][first:])
-    return _latency_rows(rate, res, lost, 1000.0 if rate == 100.0 else None)
+    return _latency_rows(rate, res, lost)
 
 
 def bench_latency(quick: bool = False, blocks: Optional[int] = None,
@@ -255,7 +265,8 @@ def bench_latency(quick: bool = False, blocks: Optional[int] = None,
     Parameters
     ----------
     quick : bool
-        Fewer and shorter blocks.
+        Fewer and shorter blocks: 4 blocks of 1.25 s per target and rate, 500 samples at
+        100 Hz and 1,250 at 1 kHz, so p99 is the fifth (12th) largest (full: 5 blocks of 6 s).
     blocks : int, optional
         Override the number of blocks per target and rate.
     seconds : float, optional
@@ -266,11 +277,12 @@ def bench_latency(quick: bool = False, blocks: Optional[int] = None,
     Returns
     -------
     list of dict
-        p50, p99 and max per rate, us; goal: p99 <= 1000 us at 100 Hz.
+        p50, p99 and max per rate, us; goals per rate: p50 <= 1.5x the echo's, p99 <= the
+        echo's + 300 us (`goal_of`).
 
     """
-    blocks = blocks or (2 if quick else 5)
-    seconds = seconds or (1.0 if quick else 6.0)
+    blocks = blocks or (4 if quick else 5)
+    seconds = seconds or (1.25 if quick else 6.0)
     domain = domain_ids(2)[1]
     with tempfile.TemporaryDirectory(prefix='auv_nn_bench_lat_') as tmp, ros_env(domain):
         procs, logs = _start_targets(Path(tmp), child_env(domain))
