@@ -15,6 +15,7 @@
 """Pieces every node of the package shares: diagnostics, the Jazzy main() and executors."""
 
 from collections import deque
+import gc
 import os
 import re
 import signal
@@ -267,6 +268,7 @@ def run_node(factory: Callable[..., Node], args: Optional[List[str]] = None,
     to the executable's name.  SIGINT and SIGTERM
     end the spin between two callbacks: the executor stops, the node is closed (its ``close``
     method, if any) and destroyed while the context is still valid, and the status is 0.
+    Once the node is built, the start-up heap is frozen out of the collector (`_freeze_heap`).
 
     With ``done_attr`` naming a Future of the node, spinning ends when it completes (a plant
     with a finite duration); ``spin(node, executor)`` replaces the spin loop altogether (the
@@ -297,6 +299,7 @@ def run_node(factory: Callable[..., Node], args: Optional[List[str]] = None,
         node = _start(factory, argv, context)
         if stop:
             return 0
+        _freeze_heap()
         ex = make_executor(kind=executor)
         ex.add_node(node)
         if spin is not None:
@@ -312,6 +315,19 @@ def run_node(factory: Callable[..., Node], args: Optional[List[str]] = None,
     finally:
         _teardown(ex, node, previous)
     return status or int(getattr(node, 'exit_status', 0) or 0)
+
+
+def _freeze_heap() -> None:
+    """
+    Collect once, then move what start-up built out of the collector's reach (``gc.freeze``).
+
+    The modules, messages and parameters of a node are tens of thousands of objects that live
+    as long as it does; a collection of the oldest generation that walks them pauses the spin
+    for milliseconds, in the middle of a step.  Frozen, later collections walk only what the
+    node allocates while it runs.
+    """
+    gc.collect()
+    gc.freeze()
 
 
 class _StartError(Exception):
