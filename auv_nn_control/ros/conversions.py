@@ -368,7 +368,7 @@ def _raw_pose(name: str, v: np.ndarray) -> np.ndarray:
     """``eta`` from raw values starting with position and quaternion; all of ``v`` checked."""
     if not np.isfinite(v).all():
         raise MessageError(f'{name}: non-finite value in {v.tolist()}')
-    return np.concatenate((v[:3], _euler(name, v[3:7])))
+    return np.concatenate((v[:3], _euler(name, v[3:7].tolist())))   # floats: cheaper to read
 
 
 def encode_odom(codec: RawCodec, t_ns: int, eta: np.ndarray, nu: np.ndarray) -> bytes:
