@@ -48,7 +48,7 @@ from auv_sim.kinematics import (
     Frame, frame, frame_rows, j_dot_times, j_inv_times, j_t_times, j_times)
 import numpy as np
 
-__all__ = ['ControlOutput', 'Gains', 'StepCore', 'actuate', 'adaptation_error',
+__all__ = ['Acted', 'ControlOutput', 'Gains', 'StepCore', 'actuate', 'adaptation_error',
            'desired_to_body', 'desired_to_earth', 'nn_term', 'sliding_term', 'track']
 
 
@@ -271,6 +271,23 @@ def nn_term(basis: BasisBuffer, W: np.ndarray, q: np.ndarray, q_dot: np.ndarray,
     return -(phi[:, None, :] @ W)[:, 0, :].T
 
 
+class Acted(NamedTuple):
+    """A step's output before adaptation (`StepCore._act`): the lists of `track`, `actuate`."""
+
+    tau: np.ndarray
+    tau_cmd: list
+    u_ff: list
+    u_pd: list
+    u_x: np.ndarray
+    e: list
+    s: np.ndarray
+    q_dot: np.ndarray
+    q_ddot: np.ndarray
+    saturated: object
+    f: Frame
+    dt: Optional[float]
+
+
 class StepCore:
     """
     The step every controller runs, one vehicle or a batch alike.
@@ -278,10 +295,15 @@ class StepCore:
     Used by `Controller` and `auv_nn_control.core.batch.BatchController`.
 
     A subclass provides ``_g`` (`Gains`), ``_idle`` (the ``adapted`` value of a step without
-    adaptation), `extra_term` and `post_step`.
+    adaptation), `extra_term` and `post_step`.  A step is `_act` (the wrench) then `_learn`
+    (the adaptation and the whole output), with no other step between them: a caller may send
+    the wrench before the adaptation.
     """
 
     def _step(self, dt, eta, nu, nu_dot, eta_d, nu_d, nu_dot_d, earth_d=None) -> ControlOutput:
+        return self._learn(self._act(dt, eta, nu, nu_dot, eta_d, nu_d, nu_dot_d, earth_d))
+
+    def _act(self, dt, eta, nu, nu_dot, eta_d, nu_d, nu_dot_d, earth_d=None) -> Acted:
         g = self._g
         eta_a = eta if type(eta) is np.ndarray else np.asarray(eta, dtype=float)
         body_d = (_comp(nu_d), _comp(nu_dot_d), None) if earth_d is None else (
@@ -292,14 +314,19 @@ class StepCore:
         u_x = self.extra_term(eta_a, q_dot_a, q_ddot_a, s_a)
         ux = _comp(u_x)
         tau_cmd, tau, saturated = actuate(g, f, [u_ff[i] + u_pd[i] + ux[i] for i in range(6)])
+        return Acted(np.array(tau), tau_cmd, u_ff, u_pd, u_x, e, s_a, q_dot_a, q_ddot_a,
+                     saturated, f, dt)
+
+    def _learn(self, a: Acted) -> ControlOutput:
+        g, dt = self._g, a.dt
         ok = dt is not None and (0.0 < dt) & (dt <= g.dt_max)
         if ok is True or (ok is not False and ok.any()):
-            s_w = s_a if g.adapt_mask is None else np.array(adaptation_error(g, f, s))
-            adapted = self.post_step(s_w, dt, saturated, ok)
+            s_w = a.s if g.adapt_mask is None else np.array(adaptation_error(g, a.f, a.s))
+            adapted = self.post_step(s_w, dt, a.saturated, ok)
         else:
             adapted = self._idle
         self.steps += 1
         # positional, in the order of the fields
-        return ControlOutput(np.array(tau), np.array(tau_cmd), np.array(u_ff), np.array(u_pd),
-                             u_x, np.array(e), s_a, q_dot_a, q_ddot_a, saturated, adapted,
+        return ControlOutput(a.tau, np.array(a.tau_cmd), np.array(a.u_ff), np.array(a.u_pd),
+                             a.u_x, np.array(a.e), a.s, a.q_dot, a.q_ddot, a.saturated, adapted,
                              self.weight_norms)

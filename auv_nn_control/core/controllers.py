@@ -26,7 +26,8 @@ from typing import Optional
 from auv_nn_control.core.adaptation import adapt_weights, AdaptationConfig
 from auv_nn_control.core.basis import BasisBuffer, N_BASIS
 from auv_nn_control.core.control_law import (
-    ControlOutput, desired_to_body, desired_to_earth, Gains, nn_term, sliding_term, StepCore)
+    Acted, ControlOutput, desired_to_body, desired_to_earth, Gains, nn_term, sliding_term,
+    StepCore)
 from auv_nn_control.core.supervisor import WATCHDOG_TIMEOUT
 import numpy as np
 
@@ -177,6 +178,19 @@ class Controller(StepCore):
         that converts many steps at once); the step uses it instead of converting again.
         """
         return self._step(dt, eta, nu, nu_dot, eta_d, nu_d, nu_dot_d, earth_d)
+
+    def act(self, dt: Optional[float], eta: np.ndarray, nu: np.ndarray, nu_dot: np.ndarray,
+            eta_d: np.ndarray, nu_d: np.ndarray, nu_dot_d: np.ndarray) -> Acted:
+        """
+        The first half of `update`: the wrench (``.tau``), nothing adapted yet.
+
+        `finish` must follow before the next step; ``finish(act(...))`` is ``update(...)``.
+        """
+        return self._act(dt, eta, nu, nu_dot, eta_d, nu_d, nu_dot_d)
+
+    def finish(self, acted: Acted) -> ControlOutput:
+        """The second half of `update`: adapt on the step of `act` and return its output."""
+        return self._learn(acted)
 
 
 class PDController(Controller):

@@ -104,6 +104,9 @@ class Stepper:
         self.time = TimeBase()
         self.active = False
         self.resume_next = False        # the next step is the first after an activation
+        #: ``early(t_ns, tau)``, optional: called with each step's wrench before the step adapts
+        #: and assembles its output (the node publishes it there); the step returns as ever.
+        self.early: Optional[Callable[[int, np.ndarray], None]] = None
         self._clear()
 
     def _clear(self) -> None:
@@ -294,21 +297,24 @@ class Stepper:
             if dt is not None and (t_ns - self.traj_at) * 1e-9 > self.p['watchdog_timeout']:
                 dt = None   # compute on it, but do not adapt on it
                 self.counts['skipped_adaptation'] += 1
-        out = self.controller.update(dt, eta, nu, nu_dot, eta_d, nu_d, nu_dot_d)
+        acted = self.controller.act(dt, eta, nu, nu_dot, eta_d, nu_d, nu_dot_d)
         self.time.last = t_ns
         self.waiting = None
         self.started = True
-        tau = out.tau
+        tau = acted.tau
         if not np.isfinite(tau).all():
             tau = np.zeros(6)
             self.reject('rejected_nonfinite', 'controller produced a non-finite wrench')
         counts = self.counts
+        counts['steps'] += 1
+        counts['saturated_steps'] += int(acted.saturated)
+        self.supervisor.command(tau)
+        if self.early is not None:
+            self.early(t_ns, tau)       # the wrench leaves before the adaptation
+        out = self.controller.finish(acted)
         if dt is not None and not out.adapted:
             counts['skipped_adaptation'] += 1
-        counts['steps'] += 1
-        counts['saturated_steps'] += int(out.saturated)
         self.last_output = out
-        self.supervisor.command(tau)
         return t_ns, tau, out
 
     def hold_zero(self, t_ns: int):

@@ -83,6 +83,7 @@ class ControllerNode(ManagedNode):
         self.loop = Stepper(self.p, config_from_params(self.p), log=self._log)
         self.inputs = InputDecoder(self.p['world_frame'], self.p['body_frame'])
         self.out = Outputs(self, self.loop, self._on_error)
+        self.loop.early = self.out.early    # the wrench first, then adaptation and telemetry
         self.weights = WeightServices(self, self.loop, self._on_error)
         self._io = []                   # (destroy, entity) of what configure created
         self.callbacks = {}             # topic -> the guarded subscription callback

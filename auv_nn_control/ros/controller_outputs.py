@@ -61,7 +61,7 @@ class Outputs:
         self._weights = array_codec(len(WEIGHTS_LAYOUT))
         self.wrench = None
         self.tele = {}
-        self._held = self._timer = None
+        self._held = self._timer = self._sent = None
         self._released = not (p['mode'] == 'lockstep' and (
             p['wait_for_subscribers'] or p['wait_for_telemetry_subscribers']))
 
@@ -78,13 +78,19 @@ class Outputs:
         """Forget the publishers (destroyed) and a held first answer."""
         if self._timer is not None:
             self.node.destroy_timer(self._timer)
-        self._held = self._timer = None
+        self._held = self._timer = self._sent = None
         self.wrench = None
         self.tele = {}
 
     def send(self, t_ns: int, tau) -> None:
         """Publish a wrench stamped ``t_ns``."""
         self.wrench.publish(self._body.encode(t_ns, tau))
+
+    def early(self, t_ns: int, tau) -> None:
+        """Send a step's wrench as soon as it is known (`Stepper.early`), unless held."""
+        if self._released and self._held is None and self.wrench is not None:
+            self.send(t_ns, tau)
+            self._sent = t_ns
 
     def answer(self, r) -> None:
         """Publish ``(t_ns, tau, output)``, or nothing for None."""
@@ -103,7 +109,9 @@ class Outputs:
 
     def _emit(self, r) -> None:
         t_ns, tau, out = r
-        self.send(t_ns, tau)
+        if self._sent != t_ns:
+            self.send(t_ns, tau)
+        self._sent = None
         if self.tele and self.loop.counts['steps'] % self.node.p['telemetry_decimation'] == 0:
             self.telemetry(t_ns, out)
 
