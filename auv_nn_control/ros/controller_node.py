@@ -20,6 +20,8 @@ publishes ``wrench`` stamped with the odom it answers, telemetry under ``control
 (`auv_nn_control.ros.controller_outputs`) and its health on ``/diagnostics``; services in
 `auv_nn_control.ros.weight_services`.  The step and its safety rules are
 `auv_nn_control.core.stepper` (no ROS); input decoding `auv_nn_control.ros.controller_inputs`.
+The wrench leaves as soon as the law has it (`Stepper.early`); the step's adaptation, output
+and telemetry follow in the same callback, before any other step.
 
 Lifecycle (a managed node, `auv_nn_control.ros.lifecycle`):
 
