@@ -70,7 +70,7 @@ def _axpy(typingctx, x, a, k):
 
 @overload(integrators.lin)
 def _lin(x, a, k):
-    """Compile `auv_sim.integrators.lin` for a tuple state of floats (`_axpy`)."""
+    # Compile `auv_sim.integrators.lin` for a tuple state of floats (`_axpy`).
     if (isinstance(x, types.UniTuple) and x.dtype == types.float64 and k == x
             and a == types.float64):
         return lambda x, a, k: _axpy(x, a, k)
@@ -79,7 +79,7 @@ def _lin(x, a, k):
 
 @overload(tuple.__new__)
 def _tuple_new(cls, values):
-    """Compile ``tuple.__new__(Frame, values)`` (`auv_sim.kinematics.frame_of`)."""
+    # Compile ``tuple.__new__(Frame, values)`` (`auv_sim.kinematics.frame_of`).
     def impl(cls, values):
         return cls(*values)
     return impl
@@ -208,7 +208,7 @@ def derivative_rows(t: float, K: np.ndarray, x: np.ndarray, tau: np.ndarray, g: 
 
 @contextlib.contextmanager
 def threads(n: Optional[int]):
-    """Run the parallel loops inside on ``n`` threads (None: as they are), then restore."""
+    """Run the parallel loops of the block on ``n`` CPU threads, or as they are for None."""
     if n is None:
         yield
         return
