@@ -34,6 +34,7 @@ from auv_nn_control.bags.reading import bag_info, BagError, BagInfo, iter_raw
 from auv_nn_control.bags.recording import BagWriter
 from auv_nn_control.bags.replay import ReplayError
 from auv_nn_control.core.controllers import Controller, ControlOutput
+from auv_nn_control.core.telemetry import TelemetryGate
 from auv_sim.yamlio import load_yaml_file, resolve, YamlError
 import numpy as np
 
@@ -286,15 +287,17 @@ def _read_inputs(info: BagInfo, names: Dict[str, Optional[str]], codec: ReevalCo
 
 
 def reeval(bag: str, out: str, controller: Controller, codec: ReevalCodec,
-           lockstep: bool = True, decimation: int = 0,
+           lockstep: bool = True, decimation: int = 0, rate: float = 0.0,
            progress: Optional[Callable[[float], None]] = None) -> ReevalResult:
     """
     Re-run ``controller`` open loop on a bag's inputs and write a new bag.
 
     ``bag`` holds odom, accel and trajectory (``/name`` or one ``.../name`` each); ``out`` (must
-    not exist) gets the copied inputs, the new wrench and, every ``decimation`` steps (0: none),
-    the controller telemetry, in the node's topics, types and layouts. ``progress`` is called
-    with the fraction done. BagError if the bag is unreadable or lacks an input.
+    not exist) gets the copied inputs, the new wrench and the controller telemetry of the steps
+    the node publishes it on (every ``decimation``-th step, 0: none, at most at ``rate`` Hz of
+    the stamps, 0: no limit; `TelemetryGate`), in the node's topics, types and layouts.
+    ``progress`` is called with the fraction done. BagError if the bag is unreadable or lacks
+    an input.
     """
     info = bag_info(bag)
     names = {rel: find_topic(info, rel, rel != 'wrench') for rel in INPUT_TYPES}
@@ -305,6 +308,7 @@ def reeval(bag: str, out: str, controller: Controller, codec: ReevalCodec,
     ns = names['odom'][:-len('/odom')]
     errors, compared, identical = [], 0, 0
     dtau = np.zeros(6)
+    gate = TelemetryGate()
     with BagWriter(out) as w:
         for rel in _INPUTS:
             w.add_topic(names[rel], INPUT_TYPES[rel])
@@ -324,8 +328,8 @@ def reeval(bag: str, out: str, controller: Controller, codec: ReevalCodec,
                 compared += 1
                 identical += int(old.tobytes() == np.asarray(tau, dtype=np.float64).tobytes())
                 dtau = np.maximum(dtau, np.abs(tau - old))
-            for name, data in (codec.telemetry(t, o) if decimation and k % decimation == 0
-                               else ()):
+            for name, data in (codec.telemetry(t, o) if decimation and gate.due(
+                    k, t, rate, decimation) else ()):
                 w.write(f'{ns}/controller/{name}', t, data)
             if progress is not None and (k % 100 == 0 or k == len(steps)):
                 progress(k / len(steps))

@@ -15,7 +15,9 @@
 """
 The controller's publishers: ``wrench`` and the telemetry under ``controller/``.
 
-Telemetry (one message each per step, or every ``telemetry_decimation`` steps):
+Telemetry (one message each on the steps `auv_nn_control.core.telemetry.TelemetryGate` lets
+through: by default the first step of each 10 ms of the stamps, 100 Hz, ``telemetry_rate``;
+every ``telemetry_decimation``-th step of those):
 
 - ``controller/u_ff``, ``controller/u_pd``, ``controller/u_nn`` (geometry_msgs/WrenchStamped,
   frame = world frame): the feed-forward, PD and NN (lpnn) or switching (smc) terms as
@@ -35,6 +37,7 @@ answer waits until ``wrench`` (``wait_for_subscribers``) and each telemetry topi
 
 import math
 
+from auv_nn_control.core.telemetry import TelemetryGate
 from auv_nn_control.ros.conversions import array_codec, twist_codec, wrench_codec
 from auv_nn_control.ros.guard import guarded
 from auv_nn_control.ros.interfaces import LOOP_QOS, TELEMETRY, WEIGHTS_LAYOUT, WRENCH
@@ -61,6 +64,7 @@ class Outputs:
         self._weights = array_codec(len(WEIGHTS_LAYOUT))
         self.wrench = None
         self.tele = {}
+        self.gate = TelemetryGate()
         self._held = self._timer = None
         self._released = not (p['mode'] == 'lockstep' and (
             p['wait_for_subscribers'] or p['wait_for_telemetry_subscribers']))
@@ -81,6 +85,7 @@ class Outputs:
         self._held = self._timer = None
         self.wrench = None
         self.tele = {}
+        self.gate.reset()
 
     def send(self, t_ns: int, tau) -> None:
         """Publish a wrench stamped ``t_ns``."""
@@ -104,7 +109,9 @@ class Outputs:
     def _emit(self, r) -> None:
         t_ns, tau, out = r
         self.send(t_ns, tau)
-        if self.tele and self.loop.counts['steps'] % self.node.p['telemetry_decimation'] == 0:
+        p = self.node.p
+        if self.tele and self.gate.due(self.loop.counts['steps'], t_ns, p['telemetry_rate'],
+                                       p['telemetry_decimation']):
             self.telemetry(t_ns, out)
 
     def release(self) -> None:

@@ -119,8 +119,11 @@ CONTROLLER_PARAMS = [
               'leaves the time base: rejected, and 3 consistent ones in a row are a time-base '
               'reset', low=0.0, low_open=True, high=1e6, unit='s'),
     ParamSpec('telemetry', True, 'publish telemetry under controller/', 'bool'),
-    ParamSpec('telemetry_decimation', 1, 'publish telemetry every n-th step', 'int', low=1,
-              high=100000),
+    ParamSpec('telemetry_rate', 100.0, 'publish telemetry at most at this rate of the stamp '
+              'time (simulated time in lock-step): the first step of each 1/rate period from '
+              't = 0; 0 = every step', low=0.0, high=1e6, unit='Hz'),
+    ParamSpec('telemetry_decimation', 1, 'publish telemetry every n-th step (and at most at '
+              'telemetry_rate)', 'int', low=1, high=100000),
     ParamSpec('vehicle_name', 'remus100_prestero', 'vehicle the weights belong to (weight '
               'files are refused for another)', 'string'),
     ParamSpec('weights_file', '', 'file for the save/load services (.npz)', 'string'),

@@ -30,6 +30,9 @@ import numpy as np
 __all__ = ['LockstepRun', 'RunError', 'node_parameters', 'run_lockstep', 'start_run',
            'register_cli']
 
+#: Events `LockstepRun.spin` serves between two looks at the context and the clock.
+_EVENTS = 50
+
 
 def node_parameters(sc: Scenario, kind: Optional[str] = None, dt: Optional[float] = None,
                     duration: Optional[float] = None) -> Dict[str, Dict]:
@@ -82,8 +85,9 @@ def params_file_text(sc: Scenario, kind: Optional[str] = None, dt: Optional[floa
     import yaml
     params = _waits(node_parameters(sc, kind, dt, duration), 1, 1, 2, 2, 1, True)
     params['plant']['start_delay'] = 1.0
-    params['recorder'] = {'bag_path': f'bags/{sc.name}', 'stamp_source': 'header',
-                          'use_sim_time': True}
+    # The bag is on the header stamps: the recorder needs no node clock (no /clock in a
+    # TimeSource of its own, one callback less per step).
+    params['recorder'] = {'bag_path': f'bags/{sc.name}', 'stamp_source': 'header'}
     doc = {name: {'ros__parameters': vals} for name, vals in params.items()}
     head = (f'# ROS 2 params file for scenario {sc.name!r}.\n'
             '# Written by: auv-nn params --scenario ' + sc.name + '\n'
@@ -122,7 +126,7 @@ class LockstepRun:
             self.recorder = None
             if bag is not None:
                 from auv_nn_control.ros.recorder_node import RecorderNode
-                rec = {'bag_path': bag, 'stamp_source': 'header', 'use_sim_time': True}
+                rec = {'bag_path': bag, 'stamp_source': 'header'}
                 if views:
                     from auv_nn_control.ros.interfaces import RECORDED_TOPICS, VIEWS_PATTERN
                     rec['topics'] = list(RECORDED_TOPICS) + [VIEWS_PATTERN]
@@ -161,14 +165,24 @@ class LockstepRun:
 
     def spin(self, timeout: float = 3600.0, progress=None) -> bool:
         """Spin until the plant finishes or ``timeout`` wall seconds pass; True if finished."""
+        from rclpy.executors import ExternalShutdownException
         t0 = time.perf_counter()
         deadline = t0 + timeout
-        n = max(1, self.plant.n_steps)
-        # SIGINT shuts the context down (rclpy's handler): stop then, with what ran.
-        while not self.plant.done and self.context.ok() and time.perf_counter() < deadline:
-            self.executor.spin_once(timeout_sec=0.1)
-            if progress is not None:
-                progress(self.plant.k / n)
+        plant, spin_once = self.plant, self.executor.spin_once
+        n = max(1, plant.n_steps)
+        # One spin_once per event, as the bare loop of the bench; the context, the deadline
+        # and the progress are looked at every _EVENTS events (a step is about ten).  SIGINT
+        # shuts the context down (rclpy's handler): stop then, with what ran.
+        try:
+            while not plant.done and self.context.ok() and time.perf_counter() < deadline:
+                for _ in range(_EVENTS):
+                    spin_once(timeout_sec=0.1)
+                    if plant.done:
+                        break
+                if progress is not None:
+                    progress(plant.k / n)
+        except ExternalShutdownException:
+            pass
         self.wall_time = time.perf_counter() - t0
         # Let the last step's wrench and telemetry reach the recorder.
         end = time.perf_counter() + 0.2

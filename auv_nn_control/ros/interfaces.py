@@ -91,7 +91,8 @@ CLOCK = Topic('/clock', Clock)
 SENSOR_DROPOUT = Topic('sensor_dropout', Header, BODY)
 DIAGNOSTICS = Topic('/diagnostics', DiagnosticArray)
 
-#: The controller's telemetry, one message per step (every ``telemetry_decimation``-th): the
+#: The controller's telemetry, one message per published step (100 Hz of the stamps by
+#: default, ``telemetry_rate``; every ``telemetry_decimation``-th of those): the
 #: feed-forward, PD and NN terms in the world frame (eta coordinates), the commanded wrench in
 #: the body frame, the tracking error e and the sliding variable s, and the weights row laid
 #: out as `WEIGHTS_LAYOUT`.

@@ -216,7 +216,7 @@ def reeval_bag(bag: str, out: str, values: Optional[Dict[str, Any]] = None,
     codec = NodeCodec(v, source=bag)
     decimation = int(v['telemetry_decimation']) if v['telemetry'] else 0
     res = reeval(bag, out, ctrl, codec, lockstep=v['mode'] == 'lockstep',
-                 decimation=decimation, progress=progress)
+                 decimation=decimation, rate=v['telemetry_rate'], progress=progress)
     res.values = v
     return res
 

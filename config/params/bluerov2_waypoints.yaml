@@ -50,4 +50,4 @@ controller:
 trajectory:
   ros__parameters: {scenario: bluerov2_waypoints, mode: lockstep, wait_for_subscribers: 2}
 recorder:
-  ros__parameters: {bag_path: bags/bluerov2_waypoints, stamp_source: header, use_sim_time: true}
+  ros__parameters: {bag_path: bags/bluerov2_waypoints, stamp_source: header}

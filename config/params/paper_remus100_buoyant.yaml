@@ -50,4 +50,4 @@ controller:
 trajectory:
   ros__parameters: {scenario: paper_remus100_buoyant, mode: lockstep, wait_for_subscribers: 2}
 recorder:
-  ros__parameters: {bag_path: bags/paper_remus100_buoyant, stamp_source: header, use_sim_time: true}
+  ros__parameters: {bag_path: bags/paper_remus100_buoyant, stamp_source: header}

@@ -50,4 +50,4 @@ controller:
 trajectory:
   ros__parameters: {scenario: remus100_depth_by_pitch, mode: lockstep, wait_for_subscribers: 2}
 recorder:
-  ros__parameters: {bag_path: bags/remus100_depth_by_pitch, stamp_source: header, use_sim_time: true}
+  ros__parameters: {bag_path: bags/remus100_depth_by_pitch, stamp_source: header}

@@ -185,9 +185,12 @@ def test_four_processes_under_load_give_the_in_process_bag(run, tmp_path, ros_en
         wrenches = wrenches[:-1]
     stamps = [_stamp(d) for d in wrenches]
     computed = {_stamp(d) for d in got['/controller/tau_cmd']}
-    answered = len(stamps) - len(set(stamps)) + sum(t not in computed for t in stamps)
+    # Telemetry comes at 100 Hz of simulated time (telemetry_rate): every 10 ms step.
+    answered = len(stamps) - len(set(stamps)) + sum(
+        t not in computed for t in stamps if t % 10_000_000 == 0)
     # In lock-step the controller waits for each step's inputs however long they take: a
-    # wrench it did not compute (a dropout answer) or two wrenches for one step are defects.
+    # wrench it did not compute (a dropout answer) or two wrenches for one step are defects
+    # (the other steps' wrenches are compared with the reference below).
     assert not answered, (f'{answered} wrenches not computed from the odom of their step\n'
                           f'{logs["controller_node"]}')
     got['/wrench'] = wrenches

@@ -37,6 +37,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import AccelStamped, WrenchStamped
 from mcap_ros2.reader import read_ros2_messages
 from nav_msgs.msg import Odometry
+import numpy as np
 import pytest
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
@@ -385,6 +386,38 @@ def test_lockstep_bag_is_on_simulated_time(tmp_path):
     assert statuses['controller: wrench'].hardware_id == scenario.vehicle
     for _, m in data['/diagnostics']:
         assert m.header.stamp.sec * 10**9 + m.header.stamp.nanosec <= sim_ns
+
+
+def test_demo_bag_has_the_loop_at_every_step_and_telemetry_at_100_hz(tmp_path):
+    """
+    The demo's loop as shipped (1 kHz, defaults): odom, accel, trajectory, wrench and /clock
+    at every step, once each; every telemetry topic at >= 100 Hz of simulated time, from
+    step 0 to the last 10 ms, on the steps the controller computed.
+    """
+    from auv_nn_control.bags.reading import iter_raw
+    from auv_nn_control.ros.demo import LockstepRun
+    from auv_nn_control.ros.interfaces import TELEMETRY
+    from auv_nn_control.sim.scenario import load_scenario
+    bag = tmp_path / 'demo'
+    run = LockstepRun(load_scenario('paper'), dt=0.001, duration=0.25, bag=str(bag))
+    try:
+        assert run.spin(timeout=120.0)
+        steps, dt_ns = run.plant.k, run.plant.dt_ns
+    finally:
+        run.close()
+    assert steps == 250
+    stamps = {}
+    for topic, t_ns, data in iter_raw(bag):
+        stamps.setdefault(topic, []).append(t_ns)
+    grid = [k * dt_ns for k in range(steps)]
+    for topic in ('/odom', '/accel', '/trajectory', '/wrench', '/clock'):
+        assert stamps[topic] == grid, topic
+    for topic in ['/' + t.name for t in TELEMETRY]:
+        t = np.array(stamps[topic])
+        assert t[0] == 0 and t[-1] >= grid[-1] - 10_000_000, topic
+        assert np.all(np.diff(t) > 0) and np.diff(t).max() <= 10_000_000, topic
+        assert set(t) <= set(grid), topic
+        assert len(t) < steps, topic            # decimated: fewer than one per step
 
 
 # ------------------------------------------------------------------------------------------
