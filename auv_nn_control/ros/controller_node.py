@@ -106,8 +106,15 @@ class ControllerNode(ManagedNode):
 
     def _on_params(self, values: Dict[str, Any]) -> None:
         config = config_from_params(values)
+        imu = values['accel_source'] == 'imu' and self._io and IMU.name not in self.callbacks
+        if imu and self.loop.lockstep:
+            # The plant measures Imu only for a reader: one matched mid-run misses ticks.
+            raise ValueError('accel_source: lock-step switches to imu only if configured with '
+                             'it (the Imu subscription exists from configure on)')
         self.p = values
         self.loop.set_params(values, config)
+        if imu:
+            self._subscribe(IMU, self.inputs.imu, self.loop.accept_imu)
 
     # -- lifecycle hooks ----------------------------------------------------------------
 
@@ -127,7 +134,8 @@ class ControllerNode(ManagedNode):
         self._subscribe(ODOM, inputs.odom, loop.accept_odom)
         self._subscribe(ACCEL, inputs.accel, loop.accept_accel)
         self._subscribe(TRAJECTORY, inputs.traj, loop.accept_traj)
-        self._subscribe(IMU, inputs.imu, loop.accept_imu)
+        if self.p['accel_source'] == 'imu':     # the plant measures Imu only for a reader
+            self._subscribe(IMU, inputs.imu, loop.accept_imu)
         loop.tick = None
         if loop.lockstep:
             # /clock ticks without inputs are only reported; announced dropouts are answered.

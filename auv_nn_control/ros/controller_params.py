@@ -74,7 +74,8 @@ CONTROLLER_PARAMS = [
               low=0.0, low_open=True, high=1.5, unit='rad'),
     ParamSpec('accel_source', 'topic', 'where nu_dot comes from: topic (the accel topic), imu '
               '(sensor_msgs/Imu on imu: specific force less gravity, differentiated gyro) or '
-              'estimate (odometry through the differentiator); a change resets the filter',
+              'estimate (odometry through the differentiator); a change resets the filter '
+              '(lock-step: a change to imu only if configured with it)',
               'string', choices=ACCEL_SOURCES),
     ParamSpec('accel_filter_bandwidth', 10.0, 'natural frequency of the second-order '
               'differentiator (imu: angular part; estimate: all six); delay about '

@@ -19,7 +19,8 @@ The plant node: integrates one vehicle and publishes what its sensors would.
 Publishes ``odom`` (nav_msgs/Odometry: world NED pose, body velocities; ``odom_noise`` adds
 the errors of a DVL-aided INS, `auv_sim.sensors.NAV_SPECS`), ``accel`` (AccelStamped, body
 acceleration), ``imu`` (sensor_msgs/Imu, body frame: specific force, body rate, attitude;
-``imu_noise``, `auv_sim.sensors.IMU_SPECS`), all stamped alike, and ``/clock`` in lock-step;
+``imu_noise``, `auv_sim.sensors.IMU_SPECS`; measured only while it has a subscriber), all
+stamped alike, and ``/clock`` in lock-step;
 subscribes ``wrench`` (body frame) and applies the vehicle's actuation mask and limits.
 
 Lock-step (deterministic, simulated time): wait for the peers (``wait_for_*``), publish
@@ -158,8 +159,9 @@ class PlantNode(PlantHealth, Node):
             eta, nu, nu_dot = eta + z[:6], nu + z[6:12], nu_dot + z[12:]
         if self.pub_clock is not None:
             self.pub_clock.publish(self._clock_codec.encode(t_ns, ()))
-        f, omega = self._imu.measure(x[:6], x[6:], self.plant.nu_dot, self.dt)
-        self.pub_imu.publish(imu_message(t_ns, self.body_frame, x, f, omega, self._imu_cov))
+        if self.pub_imu.get_subscription_count():     # the IMU is measured for a reader only
+            f, omega = self._imu.measure(x[:6], x[6:], self.plant.nu_dot, self.dt)
+            self.pub_imu.publish(imu_message(t_ns, self.body_frame, x, f, omega, self._imu_cov))
         self._in_dropout = not self.plant.sensor_ok()
         if self._in_dropout:
             self.counts['sensor_dropout_steps'] += 1

@@ -70,8 +70,9 @@ class Probe(Node):
 
 
 def _run(source, imu_noise='none', on_step=None):
+    # The probe reads imu, and the controller too with the imu source.
     plant = {'wait_for_subscribers': 2, 'imu_noise': imu_noise,
-             'wait_for_imu_subscribers': 2}
+             'wait_for_imu_subscribers': 2 if source == 'imu' else 1}
     r = LockstepRun(load_scenario('paper'), kind='lpnn', dt=DT, duration=DURATION,
                     extra={'plant': plant, 'controller': {'accel_source': source}})
     probe = Probe(r.context)
@@ -257,4 +258,24 @@ def test_realtime_imu_source_without_imu_trips_watchdog():
         ex.shutdown()
         ctrl.destroy_node()
         node.destroy_node()
+        rclpy.shutdown(context=context)
+
+
+@pytest.mark.parametrize('mode', ['lockstep', 'realtime'])
+def test_imu_subscription_only_for_the_imu_source(mode):
+    """No Imu subscription unless accel_source is imu; lock-step refuses a switch to imu."""
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    ctrl = ControllerNode(context=context, parameter_overrides=[Parameter('mode', value=mode)])
+    try:
+        assert 'imu' not in ctrl.callbacks and ctrl.count_subscribers('imu') == 0
+        res = ctrl.set_parameters([Parameter('accel_source', value='imu')])[0]
+        if mode == 'lockstep':
+            assert not res.successful and 'configured with' in res.reason
+            assert 'imu' not in ctrl.callbacks and ctrl.p['accel_source'] == 'topic'
+        else:
+            assert res.successful, res.reason
+            assert 'imu' in ctrl.callbacks and ctrl.p['accel_source'] == 'imu'
+    finally:
+        ctrl.destroy_node()
         rclpy.shutdown(context=context)
