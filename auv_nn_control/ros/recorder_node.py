@@ -33,6 +33,7 @@ of ours is replaced.
 """
 
 from datetime import datetime
+from functools import partial
 import time
 from typing import Dict, Optional
 
@@ -217,21 +218,19 @@ class RecorderNode(Node):
         qos = subscription_qos(self, topic.name, self._depth)
         topic.reliable = qos.reliability == ReliabilityPolicy.RELIABLE
         topic.subscription = self.create_subscription(
-            msg_class, topic.name, lambda data, t=topic: self._on_message(t, data), qos,
+            msg_class, topic.name, partial(self.rec.receive, topic, now_ns=self._now_ns), qos,
             event_callbacks=_NO_EVENTS, raw=True)
         self.get_logger().debug(f'subscribed to {topic.name} [{msgtype}] ({source})')
 
     def _now_ns(self) -> int:
         return self.get_clock().now().nanoseconds
 
-    def _on_message(self, topic: TopicBook, data: bytes) -> None:
-        self.rec.receive(topic, data, self._now_ns)
-
     def _drain(self) -> int:
         """Take and write what the subscriptions hold, until quiet or ``drain_timeout``."""
         takers = [(t, taker(t.subscription)) for t in self.rec.topics.values()
                   if t.subscription is not None]
-        return drain(takers, self._on_message, self._drain_timeout, lambda: self.rec.stopped)
+        return drain(takers, lambda t, data: self.rec.receive(t, data, self._now_ns),
+                     self._drain_timeout, lambda: self.rec.stopped)
 
     def _report(self) -> tuple:
         incompatible = 0 if self.failed else incompatible_publishers(

@@ -51,7 +51,9 @@ def test_lockstep_row():
     rows = bench_ros.bench_lockstep(True, repeats=1, duration=0.4)
     _check(rows, 1, 10.0, 1e6)
     assert rows[0]['unit'] == 'steps/s'
-    assert rows[0]['messages_per_step'] == pytest.approx(12.0, abs=1.0)
+    # /clock, odom, accel, trajectory and wrench at every step, the 7 telemetry topics at
+    # 100 Hz of the 1 kHz loop (and a few /diagnostics).
+    assert rows[0]['messages_per_step'] == pytest.approx(5.7, abs=0.2)
 
 
 def test_latency_rows():

@@ -141,7 +141,7 @@ def lockstep_loop_rate(duration: float = 3.0, dt: float = 0.001, record: bool = 
     warmup : int
         Untimed steps at the start.
     extra : dict, optional
-        Parameter values per node name (`LockstepRun`), e.g. the telemetry decimation.
+        Parameter values per node name (`LockstepRun`), e.g. the telemetry rate.
 
     Returns
     -------
@@ -215,9 +215,10 @@ def bench_lockstep(quick: bool = False, repeats: Optional[int] = None,
                 anchor_note='bare 3-message rclpy loop, same executor')]
 
 
-#: The loop variants of `ablation`: recorder on or off, and the controller's parameters.
+#: The loop variants of `ablation`: recorder on or off, and the controller's parameters (as
+#: shipped: telemetry at 100 Hz of simulated time, every 10th step at 1 kHz).
 VARIANTS = {'as shipped': (True, None), 'no recorder': (False, None),
-            'telemetry every 10th step': (True, {'controller': {'telemetry_decimation': 10}}),
+            'telemetry every step': (True, {'controller': {'telemetry_rate': 0.0}}),
             'no telemetry': (True, {'controller': {'telemetry': False}})}
 
 
