@@ -56,7 +56,7 @@ from auv_nn_control.ros.controller_outputs import Outputs
 from auv_nn_control.ros.controller_params import config_from_params, CONTROLLER_PARAMS
 from auv_nn_control.ros.guard import guarded
 from auv_nn_control.ros.interfaces import (
-    ACCEL, CLOCK, IMU, LOOP_QOS, ODOM, SENSOR_DROPOUT, TRAJECTORY, WRENCH)
+    ACCEL, IMU, LOOP_QOS, ODOM, SENSOR_DROPOUT, TRAJECTORY, WRENCH)
 from auv_nn_control.ros.lifecycle import ManagedNode
 from auv_nn_control.ros.parameters import declare_all
 from auv_nn_control.ros.weight_services import one_line, WeightServices
@@ -138,8 +138,8 @@ class ControllerNode(ManagedNode):
             self._subscribe(IMU, inputs.imu, loop.accept_imu)
         loop.tick = None
         if loop.lockstep:
-            # /clock ticks without inputs are only reported; announced dropouts are answered.
-            self._subscribe(CLOCK, inputs.clock, loop.clock)
+            # Late inputs are only reported (`_check_tick`, no /clock: the inputs step the
+            # node); announced dropouts are answered.
             name = SENSOR_DROPOUT.name
             self._subscribe(SENSOR_DROPOUT, lambda d: inputs.dropout(d, name),
                             lambda t_ns: loop.dropout(t_ns, name))
@@ -197,8 +197,12 @@ class ControllerNode(ManagedNode):
                                 f'{self.loop.failed(name, exc)}', throttle_duration_sec=1.0)
 
     def _check_tick(self) -> None:
-        """Report a /clock tick whose inputs have not all come within ``dropout_grace``."""
-        why = self.loop.overdue(time.monotonic(), self.p['dropout_grace'])
+        """Report a tick whose inputs have not all come within ``dropout_grace``."""
+        loop = self.loop      # the tick: the newest stamp an input came with, seen from here
+        held = [r[0] for r in (loop.odom, loop.accel, loop.traj) if r is not None]
+        if held and (loop.tick is None or loop.tick[0] < max(held)):
+            loop.clock(max(held))
+        why = loop.overdue(time.monotonic(), self.p['dropout_grace'])
         if why is not None:
             self.get_logger().warning(why, throttle_duration_sec=5.0)
 

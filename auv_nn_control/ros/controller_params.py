@@ -95,10 +95,11 @@ CONTROLLER_PARAMS = [
     ParamSpec('wait_for_telemetry_subscribers', 0, 'lock-step: with the first wrench, also wait '
               'until each telemetry topic has this many matched subscriptions (a recorder: 1)',
               'int', low=0, high=100, read_only=True),
-    ParamSpec('dropout_grace', 0.02, 'lock-step: a /clock tick whose inputs have not all come '
-              'after this wall time is reported (WARN on /diagnostics); the controller still '
-              'waits for them, and answers a dropout only when the plant announces it on '
-              'sensor_dropout', low=0.0, low_open=True, high=1.0, read_only=True, unit='s'),
+    ParamSpec('dropout_grace', 0.02, 'lock-step: a tick (the newest stamp of an input) whose '
+              'inputs have not all come after this wall time is reported (WARN on '
+              '/diagnostics); the controller still waits for them, and answers a dropout only '
+              'when the plant announces it on sensor_dropout', low=0.0, low_open=True,
+              high=1.0, read_only=True, unit='s'),
     ParamSpec('input_limit', 1e5, 'inputs with any |value| above this are rejected as '
               'implausible (m, rad, m/s, rad/s, m/s^2)', low=0.0, low_open=True, high=1e12),
     ParamSpec('envelope.speed_max', 20.0, 'vehicle envelope: odom or trajectory with a body '

@@ -92,7 +92,7 @@ def test_malformed_cdr_on_every_input_is_counted_and_the_node_lives(harness):
             'sensor_dropout': (h.node.create_publisher(Header, 'sensor_dropout', LOOP_QOS),
                                dropout)}
     assert h.spin_until(lambda: all(pubs[n][0].get_subscription_count() > 0
-                                    for n in ('odom', 'accel', 'trajectory', '/clock')))
+                                    for n in ('odom', 'accel', 'trajectory')))
     sent = 0
     for topic, (pub, msg) in pubs.items():
         for data in _mutations(serialize_message(msg), rng):
@@ -334,3 +334,42 @@ def test_lockstep_bag_does_not_depend_on_wall_clock_delays(tmp_path):
         assert len(a) == len(b), (topic, len(a), len(b))
         # the messages in log-time (header stamp) order, byte for byte
         assert [m for _, m in sorted(a)] == [m for _, m in sorted(b)], topic
+
+
+def test_lockstep_late_inputs_are_reported_without_clock():
+    """Lock-step, no /clock: a tick whose trajectory is late is reported, then answered."""
+    import rclpy
+    from auv_nn_control.ros.controller_node import ControllerNode
+    from auv_nn_control.ros.conversions import arrays_to_odom
+    from nav_msgs.msg import Odometry
+    from rclpy.parameter import Parameter
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    ctrl = ControllerNode(context=ctx, parameter_overrides=[
+        Parameter('dropout_grace', value=0.02)])
+    z = np.zeros(6)
+
+    def send(t, topics):
+        msgs = {'odom': arrays_to_odom(Odometry(), t, z, z),
+                'accel': fill_accel(AccelStamped(), t, z),
+                'trajectory': fill_trajectory(MultiDOFJointTrajectory(), t, z, z, z)}
+        for name in topics:
+            ctrl.callbacks[name](serialize_message(msgs[name]))
+
+    try:
+        assert '/clock' not in ctrl.callbacks
+        send(0.0, ('odom', 'accel', 'trajectory'))
+        assert ctrl.counts['steps'] == 1
+        send(0.01, ('odom', 'accel'))           # the trajectory of t = 10 ms is late
+        ctrl._check_tick()
+        assert ctrl.loop.tick[0] == 10_000_000 and ctrl.loop.waiting is None
+        time.sleep(0.05)
+        ctrl._check_tick()
+        assert ctrl.loop.waiting is not None and ctrl.loop.waiting[0] == 10_000_000
+        send(0.01, ('trajectory',))
+        assert ctrl.counts['steps'] == 2
+        ctrl._check_tick()
+        assert ctrl.loop.tick is None
+    finally:
+        ctrl.destroy_node()
+        rclpy.shutdown(context=ctx)
