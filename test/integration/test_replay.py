@@ -171,6 +171,21 @@ def test_recorded_bag_has_the_loop_and_telemetry(recorded):
         assert topics[name][1] == STEPS, (name, topics[name])
 
 
+def test_reeval_reproduces_telemetry_at_100_hz_of_a_1_khz_run(tmp_path):
+    """The node and the re-evaluation publish telemetry on the same steps (every 10th here)."""
+    from auv_nn_control.ros.demo import run_lockstep
+    sc = load_scenario('paper')
+    src = tmp_path / 'src'
+    run_lockstep(sc, kind='lpnn', dt=0.001, duration=0.1, bag=str(src))
+    params = node_parameters(sc, 'lpnn', 0.001, 0.1)['controller']
+    res = reeval_bag(str(src), str(tmp_path / 'new'), controller_values(params=params))
+    assert res.steps == res.identical == 100
+    old, new = _canonical(src), _canonical(tmp_path / 'new')
+    for topic in ('/' + t for t in TELEMETRY_TOPICS):
+        assert [t for t, _ in old[topic]] == [k * 10_000_000 for k in range(10)], topic
+        assert new[topic] == old[topic], f'{topic} differs'
+
+
 def test_decode_paths_agree(recorded):
     """The raw codec, rclpy + conversions and rosbags + conversions give identical arrays."""
     codec = odom_codec()
