@@ -58,7 +58,7 @@ from auv_nn_control.ros.controller_outputs import Outputs
 from auv_nn_control.ros.controller_params import config_from_params, CONTROLLER_PARAMS
 from auv_nn_control.ros.guard import guarded
 from auv_nn_control.ros.interfaces import (
-    ACCEL, CLOCK, IMU, LOOP_QOS, ODOM, SENSOR_DROPOUT, TRAJECTORY, WRENCH)
+    ACCEL, IMU, LOOP_QOS, ODOM, SENSOR_DROPOUT, TRAJECTORY, WRENCH)
 from auv_nn_control.ros.lifecycle import ManagedNode
 from auv_nn_control.ros.parameters import declare_all
 from auv_nn_control.ros.weight_services import one_line, WeightServices
@@ -109,8 +109,15 @@ class ControllerNode(ManagedNode):
 
     def _on_params(self, values: Dict[str, Any]) -> None:
         config = config_from_params(values)
+        imu = values['accel_source'] == 'imu' and self._io and IMU.name not in self.callbacks
+        if imu and self.loop.lockstep:
+            # The plant measures Imu only for a reader: one matched mid-run misses ticks.
+            raise ValueError('accel_source: lock-step switches to imu only if configured with '
+                             'it (the Imu subscription exists from configure on)')
         self.p = values
         self.loop.set_params(values, config)
+        if imu:
+            self._subscribe(IMU, self.inputs.imu, self.loop.accept_imu)
 
     # -- lifecycle hooks ----------------------------------------------------------------
 
@@ -130,11 +137,12 @@ class ControllerNode(ManagedNode):
         self._subscribe(ODOM, inputs.odom, loop.accept_odom)
         self._subscribe(ACCEL, inputs.accel, loop.accept_accel)
         self._subscribe(TRAJECTORY, inputs.traj, loop.accept_traj)
-        self._subscribe(IMU, inputs.imu, loop.accept_imu)
+        if self.p['accel_source'] == 'imu':     # the plant measures Imu only for a reader
+            self._subscribe(IMU, inputs.imu, loop.accept_imu)
         loop.tick = None
         if loop.lockstep:
-            # /clock ticks without inputs are only reported; announced dropouts are answered.
-            self._subscribe(CLOCK, inputs.clock, loop.clock)
+            # Late inputs are only reported (`_check_tick`, no /clock: the inputs step the
+            # node); announced dropouts are answered.
             name = SENSOR_DROPOUT.name
             self._subscribe(SENSOR_DROPOUT, lambda d: inputs.dropout(d, name),
                             lambda t_ns: loop.dropout(t_ns, name))
@@ -192,8 +200,12 @@ class ControllerNode(ManagedNode):
                                 f'{self.loop.failed(name, exc)}', throttle_duration_sec=1.0)
 
     def _check_tick(self) -> None:
-        """Report a /clock tick whose inputs have not all come within ``dropout_grace``."""
-        why = self.loop.overdue(time.monotonic(), self.p['dropout_grace'])
+        """Report a tick whose inputs have not all come within ``dropout_grace``."""
+        loop = self.loop      # the tick: the newest stamp an input came with, seen from here
+        held = [r[0] for r in (loop.odom, loop.accel, loop.traj) if r is not None]
+        if held and (loop.tick is None or loop.tick[0] < max(held)):
+            loop.clock(max(held))
+        why = loop.overdue(time.monotonic(), self.p['dropout_grace'])
         if why is not None:
             self.get_logger().warning(why, throttle_duration_sec=5.0)
 

@@ -74,7 +74,8 @@ CONTROLLER_PARAMS = [
               low=0.0, low_open=True, high=1.5, unit='rad'),
     ParamSpec('accel_source', 'topic', 'where nu_dot comes from: topic (the accel topic), imu '
               '(sensor_msgs/Imu on imu: specific force less gravity, differentiated gyro) or '
-              'estimate (odometry through the differentiator); a change resets the filter',
+              'estimate (odometry through the differentiator); a change resets the filter '
+              '(lock-step: a change to imu only if configured with it)',
               'string', choices=ACCEL_SOURCES),
     ParamSpec('accel_filter_bandwidth', 10.0, 'natural frequency of the second-order '
               'differentiator (imu: angular part; estimate: all six); delay about '
@@ -94,10 +95,11 @@ CONTROLLER_PARAMS = [
     ParamSpec('wait_for_telemetry_subscribers', 0, 'lock-step: with the first wrench, also wait '
               'until each telemetry topic has this many matched subscriptions (a recorder: 1)',
               'int', low=0, high=100, read_only=True),
-    ParamSpec('dropout_grace', 0.02, 'lock-step: a /clock tick whose inputs have not all come '
-              'after this wall time is reported (WARN on /diagnostics); the controller still '
-              'waits for them, and answers a dropout only when the plant announces it on '
-              'sensor_dropout', low=0.0, low_open=True, high=1.0, read_only=True, unit='s'),
+    ParamSpec('dropout_grace', 0.02, 'lock-step: a tick (the newest stamp of an input) whose '
+              'inputs have not all come after this wall time is reported (WARN on '
+              '/diagnostics); the controller still waits for them, and answers a dropout only '
+              'when the plant announces it on sensor_dropout', low=0.0, low_open=True,
+              high=1.0, read_only=True, unit='s'),
     ParamSpec('input_limit', 1e5, 'inputs with any |value| above this are rejected as '
               'implausible (m, rad, m/s, rad/s, m/s^2)', low=0.0, low_open=True, high=1e12),
     ParamSpec('envelope.speed_max', 20.0, 'vehicle envelope: odom or trajectory with a body '
@@ -119,8 +121,11 @@ CONTROLLER_PARAMS = [
               'leaves the time base: rejected, and 3 consistent ones in a row are a time-base '
               'reset', low=0.0, low_open=True, high=1e6, unit='s'),
     ParamSpec('telemetry', True, 'publish telemetry under controller/', 'bool'),
-    ParamSpec('telemetry_decimation', 1, 'publish telemetry every n-th step', 'int', low=1,
-              high=100000),
+    ParamSpec('telemetry_rate', 100.0, 'publish telemetry at most at this rate of the stamp '
+              'time (simulated time in lock-step): the first step of each 1/rate period from '
+              't = 0; 0 = every step', low=0.0, high=1e6, unit='Hz'),
+    ParamSpec('telemetry_decimation', 1, 'publish telemetry every n-th step (and at most at '
+              'telemetry_rate)', 'int', low=1, high=100000),
     ParamSpec('vehicle_name', 'remus100_prestero', 'vehicle the weights belong to (weight '
               'files are refused for another)', 'string'),
     ParamSpec('weights_file', '', 'file for the save/load services (.npz)', 'string'),
