@@ -390,9 +390,11 @@ def test_lockstep_bag_is_on_simulated_time(tmp_path):
 
 def test_demo_bag_has_the_loop_at_every_step_and_telemetry_at_100_hz(tmp_path):
     """
-    The demo's loop as shipped (1 kHz, defaults): odom, accel, trajectory, wrench and /clock
-    at every step, once each; every telemetry topic at >= 100 Hz of simulated time, from
-    step 0 to the last 10 ms, on the steps the controller computed.
+    Hold the demo's 1 kHz loop as shipped to every loop topic at every step.
+
+    Odom, accel, trajectory, wrench and /clock come at every step, once each; every telemetry
+    topic at >= 100 Hz of simulated time, from step 0 to the last 10 ms, on the steps the
+    controller computed.
     """
     from auv_nn_control.bags.reading import iter_raw
     from auv_nn_control.ros.demo import LockstepRun
