@@ -86,6 +86,33 @@ def _zero_padding(raw: bytes, msg_type) -> bytes:
     return bytes(out)
 
 
+_STAMP_IN = struct.Struct('<iI')
+_STAMP_OUT = struct.Struct('<II')
+
+
+def _structs(offsets: Sequence[int], stamp: Optional[int]):
+    """
+    Return the packers and the unpacker of doubles at byte ``offsets`` after a ``stamp``.
+
+    The packers, ``(Struct, offset, first, stop)``, write each run of adjacent doubles
+    ``values[first:stop]``; the unpacker reads the stamp (if not None) and every double in
+    one call, skipping the bytes between them.
+    """
+    put, i = [], 0
+    while i < len(offsets):
+        j = i + 1
+        while j < len(offsets) and offsets[j] == offsets[j - 1] + 8:
+            j += 1
+        put.append((struct.Struct(f'<{j - i}d'), offsets[i], i, j))
+        i = j
+    fields = ([] if stamp is None else [(stamp, 'iI', 8)]) + [(o, 'd', 8) for o in offsets]
+    fmt, pos = '<', 0
+    for off, code, size in fields:
+        fmt += (f'{off - pos}x' if off > pos else '') + code
+        pos = off + size
+    return put, struct.Struct(fmt)
+
+
 class RawCodec:
     """
     Encode and decode one message type whose layout is fixed by its frame ids.
@@ -121,23 +148,20 @@ class RawCodec:
         raw = _zero_padding(serialize_message(msg), msg_type)
         if raw[:2] != b'\x00\x01':
             raise ValueError(f'{msg_type.__name__}: expected little-endian CDR')
-        body = len(raw) - 4
-        self.template = bytearray(raw) + bytearray((-body) % 8)
-        self._doubles = np.frombuffer(self.template, dtype='<f8', offset=4)
-        self._u32 = np.frombuffer(self.template, dtype='<u4', offset=4)
-        idx = []
+        offsets = []
         for i, s in enumerate(struct.pack('<d', v) for v in sent):
             off = raw.find(s)
             if off < 0 or raw.find(s, off + 1) >= 0 or (off - 4) % 8:
                 raise ValueError(f'{msg_type.__name__}: cannot locate value {i} in the CDR')
-            idx.append((off - 4) // 8)
-        self._idx = np.array(idx, dtype=np.intp)
+            offsets.append(off)
+        if offsets != sorted(offsets):
+            raise ValueError(f'{msg_type.__name__}: values out of order in the CDR')
         self._stamp = None
         if stamp is not None:
             off = raw.find(struct.pack('<iI', _SEC_SENTINEL, _NSEC_SENTINEL))
-            if off < 0 or (off - 4) % 4:
+            if off < 0 or (off - 4) % 4 or (offsets and off > offsets[0]):
                 raise ValueError(f'{msg_type.__name__}: cannot locate the stamp in the CDR')
-            self._stamp = (off - 4) // 4
+            self._stamp = off
         self.size = len(raw)
         # Byte runs compared when decoding: the encapsulation header and each string.
         self._runs = [(0, 4, raw[:4])]
@@ -150,21 +174,28 @@ class RawCodec:
                 raise ValueError(f'{msg_type.__name__}: cannot locate string {text!r}')
             self._runs.append((off, off + len(pat), pat))
             start = off + len(pat)
-        self._nd = (self.size - 4) // 8
-        self._doubles[self._idx] = 0.0
+        self._put, self._get = _structs(offsets, self._stamp)
+        self.template = bytearray(raw)
+        for s, off, a, b in self._put:
+            s.pack_into(self.template, off, *([0.0] * (b - a)))
 
     def encode(self, t_ns: Optional[int], values: Sequence[float]) -> bytes:
-        """Return the CDR bytes of a message with these values and stamp (ns)."""
-        self._doubles[self._idx] = values
+        """Return the CDR bytes of a message with these ``n`` values and stamp (ns)."""
+        buf = self.template
         if self._stamp is not None:
             sec, nsec = divmod(int(t_ns), _NS_PER_S)
-            self._u32[self._stamp] = sec & 0xFFFFFFFF
-            self._u32[self._stamp + 1] = nsec
-        return bytes(self.template[:self.size])
+            _STAMP_OUT.pack_into(buf, self._stamp, sec & 0xFFFFFFFF, nsec)
+        put = self._put
+        if len(put) == 1:
+            put[0][0].pack_into(buf, put[0][1], *values)
+        else:
+            for s, off, a, b in put:
+                s.pack_into(buf, off, *values[a:b])
+        return bytes(buf)
 
-    def decode(self, data: bytes) -> Optional[Tuple[Optional[int], np.ndarray]]:
+    def values(self, data: bytes) -> Optional[Tuple[Optional[int], tuple]]:
         """
-        Return ``(t_ns, values)`` of raw bytes, or None if the layout differs from the template.
+        Return ``(t_ns, values)`` of raw bytes, values a tuple of floats; None for another layout.
 
         ``t_ns`` is None for a codec without stamp.  Values are not checked for finiteness;
         a ``nanosec`` >= 10**9 raises MessageError.
@@ -174,21 +205,25 @@ class RawCodec:
         for a, b, ref in self._runs:
             if data[a:b] != ref:
                 return None
-        values = np.frombuffer(data, dtype='<f8', offset=4, count=self._nd)[self._idx]
-        t_ns = None
-        if self._stamp is not None:
-            sec, nsec = struct.unpack_from('<iI', data, 4 + 4 * self._stamp)
-            if nsec >= _NS_PER_S:
-                raise MessageError(f'{self.msg_type.__name__}: stamp nanosec = {nsec}: must be '
-                                   'in [0, 1e9)')
-            t_ns = sec * _NS_PER_S + nsec
-        return t_ns, values
+        v = self._get.unpack_from(data)
+        if self._stamp is None:
+            return None, v
+        nsec = v[1]
+        if nsec >= _NS_PER_S:
+            raise MessageError(f'{self.msg_type.__name__}: stamp nanosec = {nsec}: must be '
+                               'in [0, 1e9)')
+        return v[0] * _NS_PER_S + nsec, v[2:]
+
+    def decode(self, data: bytes) -> Optional[Tuple[Optional[int], np.ndarray]]:
+        """Return ``(t_ns, values)`` of raw bytes as `values` does, values an array (n,)."""
+        r = self.values(data)
+        return None if r is None else (r[0], np.array(r[1], dtype=np.float64))
 
     def peek_stamp(self, data: bytes) -> Optional[int]:
         """Return the stamp (ns) of raw bytes of this size without decoding them; else None."""
         if self._stamp is None or len(data) != self.size:
             return None
-        sec, nsec = struct.unpack_from('<iI', data, 4 + 4 * self._stamp)
+        sec, nsec = _STAMP_IN.unpack_from(data, self._stamp)
         return sec * _NS_PER_S + nsec
 
     def deserialize(self, data: bytes):

@@ -364,11 +364,18 @@ def _pose_values(eta: np.ndarray) -> list:
     return [float(eta[0]), float(eta[1]), float(eta[2])] + _quat(eta)
 
 
-def _raw_pose(name: str, v: np.ndarray) -> np.ndarray:
+def _finite(name: str, v: tuple) -> None:
+    """MessageError naming ``name`` unless every float of ``v`` is finite."""
+    # A finite sum has finite terms; a non-finite one may be an overflow: look at each.
+    if not math.isfinite(sum(v)) and not all(map(math.isfinite, v)):
+        raise MessageError(f'{name}: non-finite value in {list(v)}')
+
+
+def _raw_pose(name: str, v: tuple) -> np.ndarray:
     """``eta`` from raw values starting with position and quaternion; all of ``v`` checked."""
-    if not np.isfinite(v).all():
-        raise MessageError(f'{name}: non-finite value in {v.tolist()}')
-    return np.concatenate((v[:3], _euler(name, v[3:7].tolist())))   # floats: cheaper to read
+    _finite(name, v)
+    phi, theta, psi = _euler(name, v[3:7]).tolist()
+    return np.array((v[0], v[1], v[2], phi, theta, psi))
 
 
 def encode_odom(codec: RawCodec, t_ns: int, eta: np.ndarray, nu: np.ndarray) -> bytes:
@@ -378,21 +385,20 @@ def encode_odom(codec: RawCodec, t_ns: int, eta: np.ndarray, nu: np.ndarray) -> 
 
 def decode_odom(codec: RawCodec, data: bytes) -> Optional[Tuple[int, np.ndarray, np.ndarray]]:
     """Return ``(t_ns, eta, nu)`` from Odometry bytes, or None for another layout."""
-    r = codec.decode(data)
+    r = codec.values(data)
     if r is None:
         return None
     t_ns, v = r
-    return t_ns, _raw_pose('nav_msgs/Odometry.pose', v), v[7:13]
+    return t_ns, _raw_pose('nav_msgs/Odometry.pose', v), np.array(v[7:13])
 
 
 def decode_vec6(codec: RawCodec, data: bytes, name: str) -> Optional[Tuple[int, np.ndarray]]:
     """Return ``(t_ns, vec)`` from Accel/Wrench/TwistStamped bytes, or None."""
-    r = codec.decode(data)
+    r = codec.values(data)
     if r is None:
         return None
-    if not np.isfinite(r[1]).all():
-        raise MessageError(f'{name}: non-finite value in {r[1].tolist()}')
-    return r
+    _finite(name, r[1])
+    return r[0], np.array(r[1])
 
 
 def encode_trajectory(codec: RawCodec, t_ns: int, eta_d, nu_d, nu_dot_d) -> bytes:
@@ -403,9 +409,10 @@ def encode_trajectory(codec: RawCodec, t_ns: int, eta_d, nu_d, nu_dot_d) -> byte
 
 def decode_trajectory(codec: RawCodec, data: bytes):
     """Return ``(t_ns, eta_d, nu_d, nu_dot_d)`` from trajectory bytes, or None."""
-    r = codec.decode(data)
+    r = codec.values(data)
     if r is None:
         return None
     t_ns, v = r
     # Every value is checked with the pose (velocity and acceleration included).
-    return t_ns, _raw_pose(f'{_TRAJECTORY}.points[0].transforms[0]', v), v[7:13], v[13:19]
+    return (t_ns, _raw_pose(f'{_TRAJECTORY}.points[0].transforms[0]', v), np.array(v[7:13]),
+            np.array(v[13:19]))
