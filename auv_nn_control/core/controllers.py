@@ -180,13 +180,14 @@ class Controller(StepCore):
         return self._step(dt, eta, nu, nu_dot, eta_d, nu_d, nu_dot_d, earth_d)
 
     def act(self, dt: Optional[float], eta: np.ndarray, nu: np.ndarray, nu_dot: np.ndarray,
-            eta_d: np.ndarray, nu_d: np.ndarray, nu_dot_d: np.ndarray) -> Acted:
+            eta_d: np.ndarray, nu_d: np.ndarray, nu_dot_d: np.ndarray,
+            earth_d: Optional[tuple] = None) -> Acted:
         """
         The first half of `update`: the wrench (``.tau``), nothing adapted yet.
 
         `finish` must follow before the next step; ``finish(act(...))`` is ``update(...)``.
         """
-        return self._act(dt, eta, nu, nu_dot, eta_d, nu_d, nu_dot_d)
+        return self._act(dt, eta, nu, nu_dot, eta_d, nu_d, nu_dot_d, earth_d)
 
     def finish(self, acted: Acted) -> ControlOutput:
         """The second half of `update`: adapt on the step of `act` and return its output."""

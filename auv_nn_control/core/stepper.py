@@ -42,7 +42,8 @@ import math
 import time
 from typing import Any, Callable, Dict, Optional
 
-from auv_nn_control.core.controllers import ControllerConfig, LPNNController, make_controller
+from auv_nn_control.core.controllers import (
+    ControllerConfig, desired_to_earth, LPNNController, make_controller)
 from auv_nn_control.core.plausibility import Plausibility
 from auv_nn_control.core.sensing import AccelSource, SensingError
 from auv_nn_control.core.supervisor import RESET_SAMPLES, Supervisor, TimeBase
@@ -113,6 +114,7 @@ class Stepper:
         self.odom = self.accel = self.traj = None   # (t_ns, arrays...)
         self.imu = None                 # (t_ns, f, omega) of the latest accepted Imu
         self.imu_last = self.odom_seen = self.traj_at = self.src_t = None
+        self._earth = (None, None)      # (trajectory sample, its desired_to_earth)
         self.last_odom_wall = self.first_odom_wall = self.last_imu_wall = None
         self.time.last = self.time.chain = None
         self.started = False
@@ -263,7 +265,13 @@ class Stepper:
         if why is not None:
             self.reject('rejected_implausible', why)
             return None
-        return self.step(t_ns, *inputs)
+        return self.step(t_ns, *inputs, earth_d=self._earth_of(d))
+
+    def _earth_of(self, d):
+        """The desired motion of the trajectory sample ``d`` in earth axes, converted once."""
+        if self._earth[0] is not d:     # real time: one sample held over many steps
+            self._earth = (d, desired_to_earth(d[1], d[2], d[3]))
+        return self._earth[1]
 
     def _nu_dot(self, t_ns: int, o, a, m) -> np.ndarray:
         src = self.sensing
@@ -279,8 +287,12 @@ class Stepper:
             return src.update(dt, o[1], o[2], f=m[1], omega=m[2])
         return src.update(dt, o[1], o[2])
 
-    def step(self, t_ns, eta, nu, nu_dot, eta_d, nu_d, nu_dot_d):
-        """Run the law on one step's inputs; return ``(t_ns, tau, output)``."""
+    def step(self, t_ns, eta, nu, nu_dot, eta_d, nu_d, nu_dot_d, earth_d=None):
+        """
+        Run the law on one step's inputs; return ``(t_ns, tau, output)``.
+
+        ``earth_d``, optional: ``desired_to_earth(eta_d, nu_d, nu_dot_d)``, converted already.
+        """
         if self.pending is not None:
             self.apply_pending()
         last = self.time.last
@@ -297,7 +309,7 @@ class Stepper:
             if dt is not None and (t_ns - self.traj_at) * 1e-9 > self.p['watchdog_timeout']:
                 dt = None   # compute on it, but do not adapt on it
                 self.counts['skipped_adaptation'] += 1
-        acted = self.controller.act(dt, eta, nu, nu_dot, eta_d, nu_d, nu_dot_d)
+        acted = self.controller.act(dt, eta, nu, nu_dot, eta_d, nu_d, nu_dot_d, earth_d)
         self.time.last = t_ns
         self.waiting = None
         self.started = True
