@@ -40,7 +40,7 @@ results equal the matrix form (`auv_sim.kinematics.J`, ``J_dot``) to rounding.
 
 from dataclasses import dataclass
 import math
-from operator import add, mul
+from operator import add, mul, sub
 from typing import NamedTuple, Optional
 
 from auv_nn_control.core.basis import BasisBuffer
@@ -196,18 +196,14 @@ def track(g: Gains, eta, nu, nu_dot, eta_d, nu_d, nu_dot_d, earth_d=None) -> tup
             eta_d[4] = np.where(on, theta_d, eta_d[4])
             q_dot_d[4] = np.where(on, 0.0, q_dot_d[4])
             q_ddot_d[4] = np.where(on, 0.0, q_ddot_d[4])
-    lam, m_rb, k_pd = g.lam, g.m_rb, g.neg_k_pd
-    e, s, u_ff, u_pd = [], [], [], []
-    for i in range(6):
-        ei = eta[i] - eta_d[i]
-        if i > 2:
-            ei = (ei + _PI) % _TWO_PI - _PI  # auv_sim.kinematics.wrap_angle
-        e_dot = q_dot[i] - q_dot_d[i]
-        si = e_dot + lam[i] * ei
-        e.append(ei)
-        s.append(si)
-        u_ff.append(m_rb[i] * (q_ddot_d[i] - lam[i] * e_dot))
-        u_pd.append(k_pd[i] * si)
+    lam = g.lam
+    e = list(map(sub, eta, eta_d))
+    for i in (3, 4, 5):
+        e[i] = (e[i] + _PI) % _TWO_PI - _PI  # auv_sim.kinematics.wrap_angle
+    e_dot = list(map(sub, q_dot, q_dot_d))
+    s = list(map(add, e_dot, map(mul, lam, e)))
+    u_ff = list(map(mul, g.m_rb, map(sub, q_ddot_d, map(mul, lam, e_dot))))
+    u_pd = list(map(mul, g.neg_k_pd, s))
     return f, e, s, u_ff, u_pd, q_dot, q_ddot
 
 
@@ -217,15 +213,11 @@ def actuate(g: Gains, f: tuple, u: list) -> tuple:
 
     ``saturated`` is True (per run for rows) when a DOF exceeds its limit.
     """
-    tau_cmd = j_t_times(f, u)
-    tau = []
+    tau_cmd = list(map(mul, j_t_times(f, u), g.mask))
     saturated = False
-    for i, m in enumerate(g.mask):
-        a = tau_cmd[i] * m
-        tau_cmd[i] = a
-        lim = g.tau_max[i]
+    for a, lim in zip(tau_cmd, g.tau_max):
         saturated = saturated | (a > lim) | (a < -lim)
-        tau.append(_clip(a, lim))
+    tau = list(map(_clip, tau_cmd, g.tau_max))
     return tau_cmd, tau, saturated
 
 
@@ -272,7 +264,11 @@ def nn_term(basis: BasisBuffer, W: np.ndarray, q: np.ndarray, q_dot: np.ndarray,
 
 
 class Acted(NamedTuple):
-    """A step's output before adaptation (`StepCore._act`): the lists of `track`, `actuate`."""
+    """
+    A step's output before adaptation (`StepCore._act`): the lists of `track`, `actuate`.
+
+    ``tau_values`` is ``tau`` as the list of its components (floats, or rows for a batch).
+    """
 
     tau: np.ndarray
     tau_cmd: list
@@ -286,6 +282,7 @@ class Acted(NamedTuple):
     saturated: object
     f: Frame
     dt: Optional[float]
+    tau_values: list
 
 
 class StepCore:
@@ -313,9 +310,9 @@ class StepCore:
         q_dot_a, q_ddot_a, s_a = np.array(q_dot), np.array(q_ddot), np.array(s)
         u_x = self.extra_term(eta_a, q_dot_a, q_ddot_a, s_a)
         ux = _comp(u_x)
-        tau_cmd, tau, saturated = actuate(g, f, [u_ff[i] + u_pd[i] + ux[i] for i in range(6)])
+        tau_cmd, tau, saturated = actuate(g, f, list(map(add, map(add, u_ff, u_pd), ux)))
         return Acted(np.array(tau), tau_cmd, u_ff, u_pd, u_x, e, s_a, q_dot_a, q_ddot_a,
-                     saturated, f, dt)
+                     saturated, f, dt, tau)
 
     def _learn(self, a: Acted) -> ControlOutput:
         g, dt = self._g, a.dt

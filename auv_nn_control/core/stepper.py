@@ -105,9 +105,10 @@ class Stepper:
         self.time = TimeBase()
         self.active = False
         self.resume_next = False        # the next step is the first after an activation
-        #: ``early(t_ns, tau)``, optional: called with each step's wrench before the step adapts
-        #: and assembles its output (the node publishes it there); the step returns as ever.
-        self.early: Optional[Callable[[int, np.ndarray], None]] = None
+        #: ``early(t_ns, tau)``, optional: called with each step's wrench (a list of 6 floats)
+        #: before the step adapts and assembles its output (the node publishes it there); the
+        #: step returns as ever.
+        self.early: Optional[Callable[[int, list], None]] = None
         self._clear()
 
     def _clear(self) -> None:
@@ -313,16 +314,17 @@ class Stepper:
         self.time.last = t_ns
         self.waiting = None
         self.started = True
-        tau = acted.tau
-        if not np.isfinite(tau).all():
-            tau = np.zeros(6)
+        tau, values = acted.tau, acted.tau_values
+        # A finite sum has finite terms; a non-finite one may be an overflow: look at each.
+        if not math.isfinite(sum(values)) and not all(map(math.isfinite, values)):
+            tau, values = np.zeros(6), [0.0] * 6
             self.reject('rejected_nonfinite', 'controller produced a non-finite wrench')
         counts = self.counts
         counts['steps'] += 1
         counts['saturated_steps'] += int(acted.saturated)
         self.supervisor.command(tau)
         if self.early is not None:
-            self.early(t_ns, tau)       # the wrench leaves before the adaptation
+            self.early(t_ns, values)    # the wrench leaves before the adaptation
         out = self.controller.finish(acted)
         if dt is not None and not out.adapted:
             counts['skipped_adaptation'] += 1
