@@ -40,6 +40,7 @@ import numpy as np
 
 __all__ = [
     'DOF_NAMES', 'WRENCH_NAMES', 'J', 'J_dot', 'R_zyx', 'T_zyx', 'euler_to_quat', 'quat_to_euler',
+    'quat_angles',
     'skew', 'wrap_angle',
     'eta_dot_to_nu', 'eta_rates', 'KinematicsError', 'COS_THETA_MIN', 'Frame', 'frame',
     'frame_of', 'frame_rows', 'rotation', 'j_times', 'j_t_times', 'j_inv_times', 'j_dot_times',
@@ -255,14 +256,20 @@ def quat_to_euler(q: np.ndarray) -> np.ndarray:
     [-pi/2, pi/2].
     """
     x, y, z, w = (float(c) for c in q)
+    return np.array(quat_angles(x, y, z, w, q))
+
+
+def quat_angles(x: float, y: float, z: float, w: float, q=None) -> tuple:
+    """Return `quat_to_euler` of the floats ``x, y, z, w`` as a tuple; ``q`` names them."""
     n = math.sqrt(x * x + y * y + z * z + w * w)
     if not math.isfinite(n) or n < 1e-12:
-        raise KinematicsError(f'quaternion {list(q)} is zero or not finite')
+        raise KinematicsError(f'quaternion {list(q if q is not None else (x, y, z, w))} is '
+                              'zero or not finite')
     x, y, z, w = x / n, y / n, z / n, w / n
     phi = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
     theta = math.asin(max(-1.0, min(1.0, 2.0 * (w * y - z * x))))
     psi = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-    return np.array([phi, theta, psi])
+    return phi, theta, psi
 
 
 def gravity_body(phi, theta):

@@ -53,7 +53,7 @@ from auv_nn_control.ros.cdr import (
     accel_codec, array_codec, clock_codec, codec_for, header_codec, MessageError, odom_codec,
     RawCodec, trajectory_codec, twist_codec, wrench_codec)
 from auv_nn_control.ros.interfaces import BODY_FRAME, WORLD_FRAME
-from auv_sim.kinematics import euler_to_quat, KinematicsError, quat_to_euler
+from auv_sim.kinematics import euler_to_quat, KinematicsError, quat_angles, quat_to_euler
 from builtin_interfaces.msg import Duration, Time
 from geometry_msgs.msg import AccelStamped, Transform, Twist, WrenchStamped
 from nav_msgs.msg import Odometry
@@ -374,7 +374,10 @@ def _finite(name: str, v: tuple) -> None:
 def _raw_pose(name: str, v: tuple) -> np.ndarray:
     """``eta`` from raw values starting with position and quaternion; all of ``v`` checked."""
     _finite(name, v)
-    phi, theta, psi = _euler(name, v[3:7]).tolist()
+    try:
+        phi, theta, psi = quat_angles(v[3], v[4], v[5], v[6])
+    except KinematicsError as exc:
+        raise MessageError(f'{name}: {exc}') from None
     return np.array((v[0], v[1], v[2], phi, theta, psi))
 
 
