@@ -40,7 +40,8 @@ class BasisBuffer:
     """
     An array of bases, (68,) or (N, 68), with the views of its parts, made once.
 
-    `fill` writes phi(q, q_dot, q_ddot) into ``phi`` in place; a controller fills the same
+    `fill` writes phi(q, q_dot, q_ddot) into ``phi`` in place, `fill_parts` from the
+    components of q_dot and q_ddot and the sines and cosines of G; a controller fills the same
     array every step without rebuilding the views.
 
     Parameters
@@ -50,7 +51,7 @@ class BasisBuffer:
 
     """
 
-    __slots__ = ('phi', '_q_ddot', '_q_dot', '_kron', '_sin', '_cos', '_factors')
+    __slots__ = ('phi', '_q_ddot', '_q_dot', '_kron', '_sin', '_cos', '_factors', '_parts')
 
     def __init__(self, phi: np.ndarray):
         lead = phi.shape[:-1]
@@ -58,6 +59,8 @@ class BasisBuffer:
         self._q_ddot, self._q_dot = phi[..., 0:6], phi[..., 6:12]
         self._sin, self._cos = phi[..., 48:50], phi[..., 50:52]
         G = phi[..., 48:52]
+        # component-major views (6,) or (6, N): q_ddot, q_dot, G
+        self._parts = (self._q_ddot.T, self._q_dot.T, G.T)
         # the Kronecker products: (column, row, out) views of phi
         self._factors = ((self._q_dot[..., :, None], self._q_dot[..., None, :],
                           phi[..., 12:48].reshape(lead + (6, 6))),
@@ -75,6 +78,22 @@ class BasisBuffer:
         att = q[..., 3:5]
         np.sin(att, self._sin)
         np.cos(att, self._cos)
+        return self._products()
+
+    def fill_parts(self, q_dot, q_ddot, g) -> np.ndarray:
+        """
+        Fill and return ``phi`` from components, as the control law holds them.
+
+        ``q_dot`` and ``q_ddot`` are 6 floats, or 6 rows (N,) for N runs; ``g`` is G =
+        ``(sin phi, sin theta, cos phi, cos theta)`` of q, 4 floats or rows.
+        """
+        dd, d, G = self._parts
+        dd[...] = q_ddot
+        d[...] = q_dot
+        G[...] = g
+        return self._products()
+
+    def _products(self) -> np.ndarray:
         for col, row, out in self._factors:
             np.multiply(col, row, out)
         return self.phi

@@ -276,12 +276,12 @@ class BatchController(StepCore):
         """Return ||W_hat[:, :, i]|| per run and DOF, shape (N, 6)."""
         return np.sqrt(np.einsum('nij,nij->nj', self.W, self.W))
 
-    def extra_term(self, q, q_dot, q_ddot, s) -> np.ndarray:
-        """Return the law's additional term, rows (6, N)."""
+    def extra_term(self, f, q_dot, q_ddot, s) -> np.ndarray:
+        """Return the law's additional term, rows (6, N) (components: lists of 6 rows)."""
         if self.kind == 'smc':
-            return np.array(sliding_term(self._g, list(s)))
+            return np.array(sliding_term(self._g, s))
         if self.kind == 'lpnn':
-            return nn_term(self._basis, self.W, q, q_dot, q_ddot)
+            return nn_term(self._basis, self.W, f, q_dot, q_ddot)
         return np.zeros_like(s)
 
     def post_step(self, s, dt, saturated, active=True) -> np.ndarray:

@@ -238,8 +238,7 @@ def sliding_term(g: Gains, s: list) -> list:
     return [k * _sat(x, b) for k, b, x in zip(g.neg_k_rb, g.boundary, s)]
 
 
-def nn_term(basis: BasisBuffer, W: np.ndarray, q: np.ndarray, q_dot: np.ndarray,
-            q_ddot: np.ndarray) -> np.ndarray:
+def nn_term(basis: BasisBuffer, W: np.ndarray, f: Frame, q_dot: list, q_ddot: list) -> np.ndarray:
     """
     Return ``-W_hat^T phi`` with ``phi`` filled by `auv_nn_control.core.basis.BasisBuffer`.
 
@@ -249,15 +248,17 @@ def nn_term(basis: BasisBuffer, W: np.ndarray, q: np.ndarray, q_dot: np.ndarray,
         The basis buffer, phi (68,) or (N, 68), filled in place.
     W : ndarray, shape (68, 6) or (N, 68, 6)
         The weights.
-    q, q_dot, q_ddot : ndarray, shape (6,) or rows (6, N)
-        Earth-fixed pose, velocity and acceleration.
+    f : Frame
+        The frame of q (`_frame`): its sines and cosines of roll and pitch are G.
+    q_dot, q_ddot : list
+        Earth-fixed velocity and acceleration: 6 floats, or 6 rows (N,).
 
     Returns
     -------
     ndarray, shape (6,) or rows (6, N)
 
     """
-    phi = basis.fill(q.T, q_dot.T, q_ddot.T)
+    phi = basis.fill_parts(q_dot, q_ddot, (f.sphi, f.sth, f.cphi, f.cth))
     if phi.ndim == 1:
         return -(phi @ W)
     return -(phi[:, None, :] @ W)[:, 0, :].T
@@ -276,9 +277,9 @@ class Acted(NamedTuple):
     u_pd: list
     u_x: np.ndarray
     e: list
-    s: np.ndarray
-    q_dot: np.ndarray
-    q_ddot: np.ndarray
+    s: list
+    q_dot: list
+    q_ddot: list
     saturated: object
     f: Frame
     dt: Optional[float]
@@ -302,28 +303,27 @@ class StepCore:
 
     def _act(self, dt, eta, nu, nu_dot, eta_d, nu_d, nu_dot_d, earth_d=None) -> Acted:
         g = self._g
-        eta_a = eta if type(eta) is np.ndarray else np.asarray(eta, dtype=float)
         body_d = (_comp(nu_d), _comp(nu_dot_d), None) if earth_d is None else (
             None, None, [_comp(earth_d[0]), _comp(earth_d[1])])
         f, e, s, u_ff, u_pd, q_dot, q_ddot = track(
-            g, _comp(eta_a), _comp(nu), _comp(nu_dot), _comp(eta_d), *body_d)
-        q_dot_a, q_ddot_a, s_a = np.array(q_dot), np.array(q_ddot), np.array(s)
-        u_x = self.extra_term(eta_a, q_dot_a, q_ddot_a, s_a)
+            g, _comp(eta), _comp(nu), _comp(nu_dot), _comp(eta_d), *body_d)
+        u_x = self.extra_term(f, q_dot, q_ddot, s)
         ux = _comp(u_x)
         tau_cmd, tau, saturated = actuate(g, f, list(map(add, map(add, u_ff, u_pd), ux)))
-        return Acted(np.array(tau), tau_cmd, u_ff, u_pd, u_x, e, s_a, q_dot_a, q_ddot_a,
-                     saturated, f, dt, tau)
+        return Acted(np.array(tau), tau_cmd, u_ff, u_pd, u_x, e, s, q_dot, q_ddot, saturated,
+                     f, dt, tau)
 
     def _learn(self, a: Acted) -> ControlOutput:
         g, dt = self._g, a.dt
         ok = dt is not None and (0.0 < dt) & (dt <= g.dt_max)
+        s = np.array(a.s)
         if ok is True or (ok is not False and ok.any()):
-            s_w = a.s if g.adapt_mask is None else np.array(adaptation_error(g, a.f, a.s))
+            s_w = s if g.adapt_mask is None else np.array(adaptation_error(g, a.f, a.s))
             adapted = self.post_step(s_w, dt, a.saturated, ok)
         else:
             adapted = self._idle
         self.steps += 1
         # positional, in the order of the fields
         return ControlOutput(a.tau, np.array(a.tau_cmd), np.array(a.u_ff), np.array(a.u_pd),
-                             a.u_x, np.array(a.e), a.s, a.q_dot, a.q_ddot, a.saturated, adapted,
-                             self.weight_norms)
+                             a.u_x, np.array(a.e), s, np.array(a.q_dot), np.array(a.q_ddot),
+                             a.saturated, adapted, self.weight_norms)

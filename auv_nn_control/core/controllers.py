@@ -153,8 +153,13 @@ class Controller(StepCore):
         """Clear the state (weights, step counter); the configuration is kept."""
         self.steps = 0
 
-    def extra_term(self, q, q_dot, q_ddot, s) -> np.ndarray:
-        """Return the law's additional earth-fixed term (zero for pd)."""
+    def extra_term(self, f, q_dot, q_ddot, s) -> np.ndarray:
+        """
+        Return the law's additional earth-fixed term (zero for pd).
+
+        ``f`` is the frame of q (`auv_nn_control.core.control_law._frame`); ``q_dot``,
+        ``q_ddot`` and ``s`` are lists of their 6 components.
+        """
         return np.zeros(6)
 
     def post_step(self, s, dt, saturated, active=True) -> bool:
@@ -205,9 +210,9 @@ class SMCController(Controller):
 
     kind = 'smc'
 
-    def extra_term(self, q, q_dot, q_ddot, s) -> np.ndarray:
+    def extra_term(self, f, q_dot, q_ddot, s) -> np.ndarray:
         """Return ``-K_rb sat(s / Phi)``; Phi = 0 gives ``sign(s)``."""
-        return np.array(sliding_term(self._g, s.tolist()))
+        return np.array(sliding_term(self._g, s))
 
 
 class LPNNController(Controller):
@@ -236,9 +241,9 @@ class LPNNController(Controller):
             raise ControllerError('weights: must be finite')
         self.W = W
 
-    def extra_term(self, q, q_dot, q_ddot, s) -> np.ndarray:
+    def extra_term(self, f, q_dot, q_ddot, s) -> np.ndarray:
         """Return ``-W_hat^T phi``, phi = `auv_nn_control.core.basis.basis` (q, q_dot, q_ddot)."""
-        return nn_term(self._basis, self.W, q, q_dot, q_ddot)
+        return nn_term(self._basis, self.W, f, q_dot, q_ddot)
 
     def post_step(self, s, dt, saturated, active=True) -> bool:
         """Advance W_hat with the configured law unless frozen."""
