@@ -52,11 +52,19 @@ class Plausibility:
                 k = 6 * (offset + i) + j
                 lim[k:k + 3] = np.minimum(lim[k:k + 3], p[key])
             lim[6 * offset + 4] = min(lim[6 * offset + 4], p['envelope.pitch_max'])
-        self._lim = lim
+        self._lim, self._lim_measured = lim, lim[:18].copy()
 
-    def __call__(self, inputs: Sequence[np.ndarray]) -> Optional[str]:
-        """Return why the inputs lie outside ``input_limit`` or the envelope, or None."""
-        if (np.abs(np.concatenate(inputs)) <= self._lim).all():
+    def __call__(self, inputs: Sequence[np.ndarray], desired_ok: bool = False) -> Optional[str]:
+        """
+        Return why the inputs lie outside ``input_limit`` or the envelope, or None.
+
+        ``desired_ok``: the last three inputs (the trajectory) passed before; only the first
+        three are compared unless one fails.
+        """
+        if desired_ok:
+            if (np.abs(np.concatenate(inputs[:3])) <= self._lim_measured).all():
+                return None
+        elif (np.abs(np.concatenate(inputs)) <= self._lim).all():
             return None
         return self._why(inputs)
 

@@ -116,6 +116,7 @@ class Stepper:
         self.imu = None                 # (t_ns, f, omega) of the latest accepted Imu
         self.imu_last = self.odom_seen = self.traj_at = self.src_t = None
         self._earth = (None, None)      # (trajectory sample, its desired_to_earth)
+        self._plausible = None          # the trajectory sample that passed self.check
         self.last_odom_wall = self.first_odom_wall = self.last_imu_wall = None
         self.time.last = self.time.chain = None
         self.started = False
@@ -145,7 +146,7 @@ class Stepper:
     def set_params(self, p: Dict[str, Any], config: ControllerConfig) -> None:
         """Take new parameter values; the law changes at the next step."""
         old, self.p = self.p, p
-        self.check = Plausibility(p)
+        self.check, self._plausible = Plausibility(p), None
         self.pending = config
         if any(old[k] != p[k] for k in _SOURCE_KEYS):
             self.sensing_pending = True
@@ -261,15 +262,16 @@ class Stepper:
             self.src_t = None
             self.counts['source_switches'] += 1
         inputs = (o[1], o[2], self._nu_dot(t_ns, o, a, m), d[1], d[2], d[3])
-        why = self.check(inputs)
+        why = self.check(inputs, self._plausible is d)
         self.odom = None    # consumed: a failing step is not retried on the next message
         if why is not None:
             self.reject('rejected_implausible', why)
             return None
+        self._plausible = d             # the trajectory sample passed: checked once
         return self.step(t_ns, *inputs, earth_d=self._earth_of(d))
 
     def _earth_of(self, d):
-        """The desired motion of the trajectory sample ``d`` in earth axes, converted once."""
+        """Return the desired motion of trajectory sample ``d`` in earth axes, converted once."""
         if self._earth[0] is not d:     # real time: one sample held over many steps
             self._earth = (d, desired_to_earth(d[1], d[2], d[3]))
         return self._earth[1]

@@ -365,7 +365,7 @@ def _pose_values(eta: np.ndarray) -> list:
 
 
 def _finite(name: str, v: tuple) -> None:
-    """MessageError naming ``name`` unless every float of ``v`` is finite."""
+    """Raise MessageError naming ``name`` unless every float of ``v`` is finite."""
     # A finite sum has finite terms; a non-finite one may be an overflow: look at each.
     if not math.isfinite(sum(v)) and not all(map(math.isfinite, v)):
         raise MessageError(f'{name}: non-finite value in {list(v)}')
