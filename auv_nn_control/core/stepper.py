@@ -42,7 +42,8 @@ import math
 import time
 from typing import Any, Callable, Dict, Optional
 
-from auv_nn_control.core.controllers import ControllerConfig, LPNNController, make_controller
+from auv_nn_control.core.controllers import (
+    ControllerConfig, desired_to_earth, LPNNController, make_controller)
 from auv_nn_control.core.plausibility import Plausibility
 from auv_nn_control.core.sensing import AccelSource, SensingError
 from auv_nn_control.core.supervisor import RESET_SAMPLES, Supervisor, TimeBase
@@ -104,15 +105,18 @@ class Stepper:
         self.time = TimeBase()
         self.active = False
         self.resume_next = False        # the next step is the first after an activation
-        #: ``early(t_ns, tau)``, optional: called with each step's wrench before the step adapts
-        #: and assembles its output (the node publishes it there); the step returns as ever.
-        self.early: Optional[Callable[[int, np.ndarray], None]] = None
+        #: ``early(t_ns, tau)``, optional: called with each step's wrench (a list of 6 floats)
+        #: before the step adapts and assembles its output (the node publishes it there); the
+        #: step returns as ever.
+        self.early: Optional[Callable[[int, list], None]] = None
         self._clear()
 
     def _clear(self) -> None:
         self.odom = self.accel = self.traj = None   # (t_ns, arrays...)
         self.imu = None                 # (t_ns, f, omega) of the latest accepted Imu
         self.imu_last = self.odom_seen = self.traj_at = self.src_t = None
+        self._earth = (None, None)      # (trajectory sample, its desired_to_earth)
+        self._plausible = None          # the trajectory sample that passed self.check
         self.last_odom_wall = self.first_odom_wall = self.last_imu_wall = None
         self.time.last = self.time.chain = None
         self.started = False
@@ -142,7 +146,7 @@ class Stepper:
     def set_params(self, p: Dict[str, Any], config: ControllerConfig) -> None:
         """Take new parameter values; the law changes at the next step."""
         old, self.p = self.p, p
-        self.check = Plausibility(p)
+        self.check, self._plausible = Plausibility(p), None
         self.pending = config
         if any(old[k] != p[k] for k in _SOURCE_KEYS):
             self.sensing_pending = True
@@ -258,12 +262,19 @@ class Stepper:
             self.src_t = None
             self.counts['source_switches'] += 1
         inputs = (o[1], o[2], self._nu_dot(t_ns, o, a, m), d[1], d[2], d[3])
-        why = self.check(inputs)
+        why = self.check(inputs, self._plausible is d)
         self.odom = None    # consumed: a failing step is not retried on the next message
         if why is not None:
             self.reject('rejected_implausible', why)
             return None
-        return self.step(t_ns, *inputs)
+        self._plausible = d             # the trajectory sample passed: checked once
+        return self.step(t_ns, *inputs, earth_d=self._earth_of(d))
+
+    def _earth_of(self, d):
+        """Return the desired motion of trajectory sample ``d`` in earth axes, converted once."""
+        if self._earth[0] is not d:     # real time: one sample held over many steps
+            self._earth = (d, desired_to_earth(d[1], d[2], d[3]))
+        return self._earth[1]
 
     def _nu_dot(self, t_ns: int, o, a, m) -> np.ndarray:
         src = self.sensing
@@ -279,8 +290,12 @@ class Stepper:
             return src.update(dt, o[1], o[2], f=m[1], omega=m[2])
         return src.update(dt, o[1], o[2])
 
-    def step(self, t_ns, eta, nu, nu_dot, eta_d, nu_d, nu_dot_d):
-        """Run the law on one step's inputs; return ``(t_ns, tau, output)``."""
+    def step(self, t_ns, eta, nu, nu_dot, eta_d, nu_d, nu_dot_d, earth_d=None):
+        """
+        Run the law on one step's inputs; return ``(t_ns, tau, output)``.
+
+        ``earth_d``, optional: ``desired_to_earth(eta_d, nu_d, nu_dot_d)``, converted already.
+        """
         if self.pending is not None:
             self.apply_pending()
         last = self.time.last
@@ -297,20 +312,21 @@ class Stepper:
             if dt is not None and (t_ns - self.traj_at) * 1e-9 > self.p['watchdog_timeout']:
                 dt = None   # compute on it, but do not adapt on it
                 self.counts['skipped_adaptation'] += 1
-        acted = self.controller.act(dt, eta, nu, nu_dot, eta_d, nu_d, nu_dot_d)
+        acted = self.controller.act(dt, eta, nu, nu_dot, eta_d, nu_d, nu_dot_d, earth_d)
         self.time.last = t_ns
         self.waiting = None
         self.started = True
-        tau = acted.tau
-        if not np.isfinite(tau).all():
-            tau = np.zeros(6)
+        tau, values = acted.tau, acted.tau_values
+        # A finite sum has finite terms; a non-finite one may be an overflow: look at each.
+        if not math.isfinite(sum(values)) and not all(map(math.isfinite, values)):
+            tau, values = np.zeros(6), [0.0] * 6
             self.reject('rejected_nonfinite', 'controller produced a non-finite wrench')
         counts = self.counts
         counts['steps'] += 1
         counts['saturated_steps'] += int(acted.saturated)
         self.supervisor.command(tau)
         if self.early is not None:
-            self.early(t_ns, tau)       # the wrench leaves before the adaptation
+            self.early(t_ns, values)    # the wrench leaves before the adaptation
         out = self.controller.finish(acted)
         if dt is not None and not out.adapted:
             counts['skipped_adaptation'] += 1
