@@ -98,8 +98,27 @@ class Harness:
             self.ex.spin_once(timeout_sec=0.01)
         return cond()
 
+    def ready(self, client, timeout):
+        """
+        Return ``client`` once its service is matched, or a new client of the same service.
+
+        Under load a DDS match can be missed for good, which waiting does not repair: after a
+        third of the timeout the client is made anew (new endpoints are matched anew), and the
+        attribute that held it is pointed at the new one.
+        """
+        for _ in range(3):
+            if client.wait_for_service(timeout_sec=timeout / 3):
+                return client
+            new = self.node.create_client(client.srv_type, client.srv_name)
+            for name, value in list(vars(self).items()):
+                if value is client:
+                    setattr(self, name, new)
+            self.node.destroy_client(client)
+            client = new
+        raise AssertionError(f'service {client.srv_name} not available after {timeout} s')
+
     def call(self, client, request, timeout=10.0):
-        assert client.wait_for_service(timeout_sec=timeout)
+        client = self.ready(client, timeout)
         future = client.call_async(request)
         assert self.spin_until(future.done, timeout), 'service call timed out'
         return future.result()
