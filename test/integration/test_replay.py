@@ -33,7 +33,6 @@ process measures the shared executor's queue.
 import os
 from pathlib import Path
 import signal
-import struct
 import subprocess
 import sys
 import time
@@ -41,6 +40,8 @@ import time
 from auv_nn_control import cli
 from auv_nn_control.bags.reading import bag_topics, BagError, default_typestore, iter_raw, read_bag
 from auv_nn_control.bags.repair import repair_bag
+from auv_nn_control.bench.ros.latency import stamp_of
+from auv_nn_control.bench.ros.procs import stop
 from auv_nn_control.ros.conversions import decode_odom, odom_codec, odom_to_arrays
 from auv_nn_control.ros.demo import LockstepRun, node_parameters
 from auv_nn_control.ros.interfaces import TELEMETRY_TOPICS
@@ -65,25 +66,6 @@ DT, DURATION, STEPS = 0.01, 1.5, 150
 TOLERANCE = 0.020          # s, for 95 % of the messages, see the module docstring
 STALL = 0.250              # s, for every message
 QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
-_STAMP = struct.Struct('<iI')
-
-
-def _stamp_ns(data: bytes) -> int:
-    """Header stamp of a CDR message that starts with a std_msgs/Header (or a Time)."""
-    sec, nsec = _STAMP.unpack_from(data, 4)
-    return sec * 10**9 + nsec
-
-
-def _stop(proc: subprocess.Popen, timeout: float = 10.0) -> int:
-    """SIGINT, wait, and SIGKILL only at the end."""
-    if proc.poll() is None:
-        proc.send_signal(signal.SIGINT)
-        try:
-            return proc.wait(timeout=timeout)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            return proc.wait()
-    return proc.returncode
 
 
 @pytest.fixture(scope='module')
@@ -122,7 +104,7 @@ class Probe:
         for name, cls in topics.items():
             self.node.create_subscription(
                 cls, name, lambda data, n=name: self.received.append(
-                    (time.monotonic(), n, _stamp_ns(data), data)), QOS, raw=True)
+                    (time.monotonic(), n, stamp_of(data), data)), QOS, raw=True)
 
     def of(self, topic):
         return [r for r in self.received if r[1] == topic]
@@ -271,7 +253,7 @@ def test_replay_node_process_rate_1(recorded, context, ros_env):
         end = time.monotonic() + 0.5
         while time.monotonic() < end:
             ex.spin_once(timeout_sec=0.01)
-        assert _stop(proc) == 0, proc.stdout.read()
+        assert stop(proc) == 0, proc.stdout.read()
     finally:
         if proc.poll() is None:
             proc.kill()
