@@ -29,7 +29,7 @@ import time
 from typing import Callable, List, Optional
 
 __all__ = ['main', 'build_parser', 'CliError', 'number', 'positive', 'non_negative', 'integer',
-           'output_arguments', 'dask_arguments', 'MAX_SIMULATE_STEPS']
+           'output_arguments', 'file_arguments', 'dask_arguments', 'MAX_SIMULATE_STEPS']
 
 #: Longest ``simulate`` run (control steps): its arrays take about 0.5 kB per step.
 MAX_SIMULATE_STEPS = 10_000_000
@@ -218,6 +218,14 @@ def output_arguments(p, out: str, what: str = 'output directory') -> None:
     p.add_argument('--overwrite', action='store_true',
                    help='also replace files of the same names that auv-nn did not write')
     p.add_argument('--quiet', action='store_true', help='no progress bar')
+
+
+def file_arguments(p, flag: str = '--out', default=None, what: str = 'file to write') -> None:
+    """Add ``flag`` (one output file, replaced only if auv-nn wrote it) and ``--overwrite``."""
+    p.add_argument(flag, metavar='FILE', default=default,
+                   help=f'{what} (a file auv-nn did not write there is not replaced)')
+    p.add_argument('--overwrite', action='store_true',
+                   help=f'replace {flag} even if auv-nn did not write it')
 
 
 def dask_arguments(p, chunk_size: int, chunk_help: str) -> None:

@@ -200,11 +200,9 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
 def register_cli(subparsers) -> None:
     """Add the ``bench`` sub-command to the ``auv-nn`` parser (`cli.build_parser`)."""
+    from auv_nn_control.cli import file_arguments
     p = subparsers.add_parser('bench', help='measure the speed of the core against anchors')
     p.add_argument('--quick', action='store_true',
                    help='fewer repeats and shorter runs (under two minutes)')
-    p.add_argument('--json', metavar='FILE', help='write every row and repeat to FILE (a '
-                   'file auv-nn did not write is not replaced)')
-    p.add_argument('--overwrite', action='store_true',
-                   help='replace --json even if auv-nn did not write it')
+    file_arguments(p, '--json', what='write every row and repeat to FILE')
     p.set_defaults(func=cmd_bench)

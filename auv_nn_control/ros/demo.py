@@ -317,13 +317,11 @@ def cmd_params(args) -> int:
 
 def register_cli(sub) -> None:
     """Add the ``demo`` and ``params`` sub-commands to ``auv-nn``."""
-    from auv_nn_control.cli import non_negative, positive
+    from auv_nn_control.cli import file_arguments, non_negative, positive
     pp = sub.add_parser('params', help='write the ROS 2 params file of a scenario')
     pp.add_argument('--scenario', default='paper', help='shipped name or path')
     pp.add_argument('--controller', choices=('lpnn', 'smc', 'pd'), help='override the law')
-    pp.add_argument('--out', help='file to write (default: stdout)')
-    pp.add_argument('--overwrite', action='store_true',
-                    help='replace --out even if auv-nn did not write it')
+    file_arguments(pp, what='file to write (default: stdout)')
     pp.set_defaults(func=cmd_params)
     d = sub.add_parser('demo', help='run the ROS 2 closed loop in one process (lock-step)')
     d.add_argument('--scenario', default='paper', help='shipped name or path')

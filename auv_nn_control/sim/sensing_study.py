@@ -186,7 +186,7 @@ def cmd_sensing(args: argparse.Namespace) -> int:
 
 def register_cli(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``sensing`` sub-command to the ``auv-nn`` parser."""
-    from auv_nn_control.cli import positive
+    from auv_nn_control.cli import file_arguments, positive
     p = subparsers.add_parser(
         'sensing', help='the scenario with each acceleration source, noise level and rate',
         description='Run lpnn with each acceleration source (topic, imu, estimate) and pd, '
@@ -196,8 +196,5 @@ def register_cli(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument('--duration', type=positive, help="run length, s (default: the scenario's)")
     p.add_argument('--no-mask', action='store_true',
                    help='skip the masked-against-unmasked adaptation table')
-    p.add_argument('--out', default='out/sensing.md', help='Markdown file (a file auv-nn did '
-                   'not write there is not replaced)')
-    p.add_argument('--overwrite', action='store_true',
-                   help='replace the file even if auv-nn did not write it')
+    file_arguments(p, default='out/sensing.md', what='Markdown file')
     p.set_defaults(func=cmd_sensing)
