@@ -51,7 +51,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
-from test_controller_node import Harness
+from test_controller_node import fresh_namespace, Harness
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 BIN = Path(sys.executable).parent
@@ -73,9 +73,10 @@ class Managed(Harness):
         base = {'autostart': False, 'watchdog_timeout': 5.0, 'weights_file': self.weights_file,
                 'vehicle_name': VEHICLE}
         base.update(params)
-        self.ctrl = ControllerNode(context=self.context, parameter_overrides=[
+        self.ns = fresh_namespace()
+        self.ctrl = ControllerNode(context=self.context, namespace=self.ns, parameter_overrides=[
             Parameter(k, value=v) for k, v in base.items()])
-        self.node = Node('tester', context=self.context)
+        self.node = Node('tester', context=self.context, namespace=self.ns)
         self.pub_odom = self.node.create_publisher(Odometry, 'odom', LOOP_QOS)
         self.pub_accel = self.node.create_publisher(AccelStamped, 'accel', LOOP_QOS)
         self.pub_traj = self.node.create_publisher(MultiDOFJointTrajectory, 'trajectory',
@@ -85,11 +86,11 @@ class Managed(Harness):
         self.node.create_subscription(WrenchStamped, 'wrench', self._on_wrench, LOOP_QOS)
         self.node.create_subscription(Float64MultiArray, 'controller/weights',
                                       lambda m: self.telemetry.append(list(m.data)), LOOP_QOS)
-        self.change_cli = self.node.create_client(ChangeState, '/controller/change_state')
-        self.state_cli = self.node.create_client(GetState, '/controller/get_state')
+        self.change_cli = self.node.create_client(ChangeState, 'controller/change_state')
+        self.state_cli = self.node.create_client(GetState, 'controller/get_state')
         self.avail_cli = self.node.create_client(GetAvailableTransitions,
-                                                 '/controller/get_available_transitions')
-        self.save_cli = self.node.create_client(Trigger, '/controller/save_weights')
+                                                 'controller/get_available_transitions')
+        self.save_cli = self.node.create_client(Trigger, 'controller/save_weights')
         self.ex = make_executor(self.context, 'single')
         self.ex.add_node(self.ctrl)
         self.ex.add_node(self.node)
@@ -403,8 +404,8 @@ def test_process_transitions_leave_no_traceback(tmp_path, ros_env, last):
     ex = make_executor(ctx, 'single')
     ex.add_node(node)
     try:
-        change = node.create_client(ChangeState, '/controller/change_state')
-        get = node.create_client(GetState, '/controller/get_state')
+        change = node.create_client(ChangeState, 'controller/change_state')
+        get = node.create_client(GetState, 'controller/get_state')
 
         def call(client, req, attempts=1):
             # The first request of a client can be lost while discovery still matches the

@@ -19,6 +19,8 @@ Parameters are set through ``/<node>/set_parameters`` (rcl_interfaces/srv/SetPar
 the service that ``ros2 param set`` calls, with the value types it sends.
 """
 
+import itertools
+import os
 import time
 
 from auv_nn_control.ros.common import make_executor
@@ -58,18 +60,34 @@ def pvalue(v):
     return pv
 
 
+_NAMESPACES = itertools.count()
+
+
+def fresh_namespace() -> str:
+    """
+    Return a namespace no other harness of this run has used.
+
+    A participant of an earlier test (or a node of an earlier subprocess) whose end was not yet
+    announced stays in the DDS graph for the lease time; a service of the same name then counts
+    as unavailable, because servers and their response writers no longer pair up.  A harness in
+    its own namespace shares no name with them.
+    """
+    return f'/t{os.getpid()}_{next(_NAMESPACES)}'
+
+
 class Harness:
-    """A controller node fed by a test node, all in one Context."""
+    """A controller node fed by a test node, all in one Context and its own namespace."""
 
     def __init__(self, tmp_path, **params):
         self.context = rclpy.Context()
         rclpy.init(context=self.context)
+        self.ns = fresh_namespace()
         base = {'watchdog_timeout': 0.3, 'weights_file': str(tmp_path / 'w.npz'),
                 'vehicle_name': 'remus100_prestero'}
         base.update(params)
-        self.ctrl = ControllerNode(context=self.context, parameter_overrides=[
+        self.ctrl = ControllerNode(context=self.context, namespace=self.ns, parameter_overrides=[
             RclpyParameter(k, value=v) for k, v in base.items()])
-        self.node = Node('tester', context=self.context)
+        self.node = Node('tester', context=self.context, namespace=self.ns)
         self.pub_odom = self.node.create_publisher(Odometry, 'odom', LOOP_QOS)
         self.pub_accel = self.node.create_publisher(AccelStamped, 'accel', LOOP_QOS)
         self.pub_traj = self.node.create_publisher(MultiDOFJointTrajectory, 'trajectory',
@@ -78,8 +96,8 @@ class Harness:
         self.diag = []
         self.node.create_subscription(WrenchStamped, 'wrench', self._on_wrench, LOOP_QOS)
         self.node.create_subscription(DiagnosticArray, '/diagnostics', self.diag.append, 10)
-        self.set_cli = self.node.create_client(SetParameters, '/controller/set_parameters')
-        self.get_cli = self.node.create_client(GetParameters, '/controller/get_parameters')
+        self.set_cli = self.node.create_client(SetParameters, 'controller/set_parameters')
+        self.get_cli = self.node.create_client(GetParameters, 'controller/get_parameters')
         self.ex = make_executor(self.context, 'single')
         self.ex.add_node(self.ctrl)
         self.ex.add_node(self.node)
@@ -279,10 +297,10 @@ def test_weights_reset_save_load_round_trip(harness, tmp_path):
         h.send()
     W = h.ctrl.controller.W.copy()
     assert np.linalg.norm(W) > 0.0
-    save = h.node.create_client(Trigger, '/controller/save_weights')
-    reset = h.node.create_client(Trigger, '/controller/reset_weights')
-    load = h.node.create_client(Trigger, '/controller/load_weights')
-    freeze = h.node.create_client(SetBool, '/controller/freeze_adaptation')
+    save = h.node.create_client(Trigger, 'controller/save_weights')
+    reset = h.node.create_client(Trigger, 'controller/reset_weights')
+    load = h.node.create_client(Trigger, 'controller/load_weights')
+    freeze = h.node.create_client(SetBool, 'controller/freeze_adaptation')
     r = h.call(save, Trigger.Request())
     assert r.success, r.message
     r = h.call(reset, Trigger.Request())

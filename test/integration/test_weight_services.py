@@ -42,6 +42,7 @@ import rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from std_srvs.srv import Trigger
+from test_controller_node import fresh_namespace
 
 BIN = Path(sys.executable).parent
 META = {'format': FORMAT, 'basis_layout': [list(x) for x in BASIS_LAYOUT],
@@ -92,11 +93,12 @@ class Harness:
     def __init__(self, tmp_path, weights_file):
         self.context = rclpy.Context()
         rclpy.init(context=self.context)
-        self.ctrl = ControllerNode(context=self.context, parameter_overrides=[
+        ns = fresh_namespace()
+        self.ctrl = ControllerNode(context=self.context, namespace=ns, parameter_overrides=[
             Parameter('weights_file', value=weights_file)])
-        self.node = Node('weights_tester', context=self.context)
-        self.load = self.node.create_client(Trigger, '/controller/load_weights')
-        self.save = self.node.create_client(Trigger, '/controller/save_weights')
+        self.node = Node('weights_tester', context=self.context, namespace=ns)
+        self.load = self.node.create_client(Trigger, 'controller/load_weights')
+        self.save = self.node.create_client(Trigger, 'controller/save_weights')
         self.ex = make_executor(self.context, 'single')
         self.ex.add_node(self.ctrl)
         self.ex.add_node(self.node)
