@@ -160,7 +160,7 @@ class TopicBook:
     """Book-keeping of one recorded topic; ``missing`` counts lost grid points (``add(n)``)."""
 
     __slots__ = ('name', 'msgtype', 'source', 'subscription', 'stamp', 'reliable', 'received',
-                 'incompatible', 'in_bag', 'offered', 'last_stamp', 'step', 'missing')
+                 'incompatible', 'in_bag', 'offered', 'last_stamp', 'step', 'missing', 'local')
 
     def __init__(self, name: str, missing) -> None:
         self.name = name
@@ -176,6 +176,7 @@ class TopicBook:
         self.last_stamp: Optional[int] = None
         self.step: Optional[int] = None   # smallest stamp increment seen, ns
         self.missing = missing
+        self.local = False                # fed by publishers of this process, not subscribed
 
     def count_gap(self, t_ns: int) -> None:
         """Count the grid points missing between the previous stamp and ``t_ns``."""
@@ -327,7 +328,7 @@ class Recording:
                     warn(f'{topic.name} has several types {types}; recording {msgtype}')
                 keep = topic.msgtype == msgtype or (topic.in_bag and topic.msgtype)
                 out.append((topic, None if keep else msgtype, 'graph'))
-            elif topic.subscription is None and topic.name in static:
+            elif topic.subscription is None and topic.name in static and not topic.local:
                 out.append((topic, *static[topic.name]))
         return out
 

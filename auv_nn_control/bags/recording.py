@@ -34,6 +34,7 @@ from collections import defaultdict
 from io import BytesIO
 import os
 from pathlib import Path
+import struct
 import time
 from typing import Dict, List, Optional, Sequence, Union
 
@@ -59,6 +60,10 @@ BAG_VERSION = 9
 #: Close the pending MCAP chunk once it holds this many bytes (rosbags' own limit is 1 MiB).
 #: The 1 kHz loop writes about 1.5 kB per step, so 256 KiB is about 0.17 s of data.
 DEFAULT_CHUNK_SIZE = 256 * 1024
+#: An MCAP Message record's opcode and length, then channel id, sequence (0, as rosbags), log
+#: time and publish time (both the message's time); the fields before the data take 22 bytes.
+_MESSAGE_HEAD = struct.Struct('<BQHIQQ')
+_MESSAGE_FIELDS = 2 + 4 + 8 + 8
 #: Close the pending MCAP chunk once its first message is this old (wall clock, s).
 DEFAULT_MAX_CHUNK_AGE = 0.5
 
@@ -187,6 +192,32 @@ class _McapStorage(McapWriter):
         self.bio = _StorageFile(target)
         self.bio.commit()
 
+    def write(self, connection, timestamp: int, data) -> None:
+        """
+        Write one Message record as ``McapWriter.write`` does, in one pack and two writes.
+
+        The same bytes, chunk index and statistics (test_recording); rosbags builds each
+        record in a new BytesIO of five small writes, which was most of a message's cost.
+        """
+        if timestamp < self.message_start_time:
+            self.message_start_time = timestamp
+        if timestamp > self.message_end_time:
+            self.message_end_time = timestamp
+        cid = connection.id
+        self.channel_stats[cid] += 1
+        chunk = self.chunk
+        if timestamp < chunk.message_start_time:
+            chunk.message_start_time = timestamp
+        if timestamp > chunk.message_end_time:
+            chunk.message_end_time = timestamp
+        bio = chunk.bio
+        chunk.msgs[cid].append((timestamp, bio.tell()))
+        bio.write(_MESSAGE_HEAD.pack(0x05, _MESSAGE_FIELDS + len(data), cid, 0, timestamp,
+                                     timestamp))
+        bio.write(data)
+        if bio.tell() > 2**20:
+            self.close_chunk()
+
     def close(self, version: int, metadata: str) -> None:
         super().close(version, _dump_yaml(_as_rosbag2(yaml.safe_load(metadata))).strip())
 
@@ -195,6 +226,21 @@ class _Writer(Writer):
     """rosbags' rosbag2 writer with the storage above and rosbag2's ``metadata.yaml``."""
 
     STORAGE_PLUGINS = {**Writer.STORAGE_PLUGINS, StoragePlugin.MCAP: _McapStorage}
+
+    def write(self, connection, timestamp: int, data) -> None:
+        """
+        ``Writer.write`` without its checks, which `BagWriter.write` has made already.
+
+        The connection is one of ours (rosbags looks for it in a list, comparing every
+        field) and a bag of ours never compresses per message; the counts and times kept are
+        the same.
+        """
+        self.storage.write(connection, timestamp, data)
+        self.counts[connection.id] += 1
+        if timestamp < self.min_timestamp:
+            self.min_timestamp = timestamp
+        if timestamp > self.max_timestamp:
+            self.max_timestamp = timestamp
 
     def close(self) -> None:
         super().close()

@@ -31,9 +31,10 @@ from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.publisher import Publisher
 
 __all__ = [
-    'log_at',
+    'log_at', 'publish_if_read',
     'Diagnostics', 'WindowedCounter', 'make_executor', 'run_node',
     'OK', 'WARN', 'ERROR',
 ]
@@ -58,6 +59,19 @@ def log_at(logger, level: str, text: str) -> None:
         logger.debug(text)
     else:
         logger.info(text)
+
+
+def publish_if_read(pub, data) -> None:
+    """
+    Publish ``data`` on ``pub`` if anything reads it: a matched subscription, or a recorder of
+    this process that takes the publisher's messages (``pub.in_process``,
+    `auv_nn_control.ros.recorder_node.RecorderNode.record_in_process`).  A plain publish,
+    without a lifecycle publisher's per-call check (its caller looks at the state once).
+    """
+    if getattr(pub, 'in_process', False):
+        pub.publish(data)
+    elif pub.get_subscription_count():
+        Publisher.publish(pub, data)
 
 
 def make_executor(context=None, kind: str = 'events'):

@@ -38,11 +38,11 @@ answer waits until ``wrench`` (``wait_for_subscribers``) and each telemetry topi
 import math
 
 from auv_nn_control.core.telemetry import TelemetryGate
+from auv_nn_control.ros.common import publish_if_read
 from auv_nn_control.ros.conversions import array_codec, twist_codec, wrench_codec
 from auv_nn_control.ros.guard import guarded
 from auv_nn_control.ros.interfaces import LOOP_QOS, TELEMETRY, WEIGHTS_LAYOUT, WRENCH
 import numpy as np
-from rclpy.publisher import Publisher
 
 __all__ = ['Outputs']
 
@@ -150,17 +150,13 @@ class Outputs:
         tele = self.tele
         if not tele['weights'].is_activated:
             return      # lifecycle publishers: silent unless active
-        # Only topics with a matched subscription: a message no reader matches goes nowhere.
+        # Only topics something reads: a message no reader matches goes nowhere.
         for name, codec, values in (('u_ff', self._world, out.u_ff),
                                     ('u_pd', self._world, out.u_pd),
                                     ('u_nn', self._world, out.u_nn),
                                     ('tau_cmd', self._body, out.tau_cmd),
                                     ('error', self._twist, out.e), ('s', self._twist, out.s)):
-            pub = tele[name]
-            if pub.get_subscription_count():
-                Publisher.publish(pub, codec.encode(t_ns, values))
-        pub = tele['weights']
-        if pub.get_subscription_count():
-            weights = [t_ns / 1_000_000_000] + out.weight_norms.tolist()
-            weights += [float(out.saturated), float(out.adapted)]
-            Publisher.publish(pub, self._weights.encode(None, weights))
+            publish_if_read(tele[name], codec.encode(t_ns, values))
+        weights = [t_ns / 1_000_000_000] + out.weight_norms.tolist()
+        weights += [float(out.saturated), float(out.adapted)]
+        publish_if_read(tele['weights'], self._weights.encode(None, weights))

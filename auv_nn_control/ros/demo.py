@@ -27,11 +27,15 @@ from typing import Dict, Optional
 from auv_nn_control.sim.scenario import load_scenario, Scenario, scenario_dir
 import numpy as np
 
-__all__ = ['LockstepRun', 'RunError', 'node_parameters', 'run_lockstep', 'start_run',
+__all__ = ['IN_PROCESS', 'LockstepRun', 'RunError', 'node_parameters', 'run_lockstep', 'start_run',
            'register_cli']
 
 #: Events `LockstepRun.spin` serves between two looks at the context and the clock.
 _EVENTS = 50
+#: The loop's topics of every step, which the demo's recorder takes at their publishers
+#: (`RecorderNode.record_in_process`), as it takes the controller's telemetry: one publish
+#: each, no DDS delivery and no executor callback for the recorder.
+IN_PROCESS = ('/odom', '/accel', '/clock', '/trajectory', '/wrench')
 
 
 def node_parameters(sc: Scenario, kind: Optional[str] = None, dt: Optional[float] = None,
@@ -101,13 +105,15 @@ class LockstepRun:
 
     ``kind``, ``dt``, ``duration`` override the scenario's; ``bag`` None records nothing;
     ``executor`` is ``events`` or ``single``; ``extra`` holds parameter values per node name;
-    ``views`` also runs the views node (recorded under ``views/``).
+    ``views`` also runs the views node (recorded under ``views/``); ``in_process`` False
+    records every topic over DDS, as separate processes would (the same bag, slower).
     """
 
     def __init__(self, scenario: Scenario, kind: Optional[str] = None,
                  dt: Optional[float] = None, duration: Optional[float] = None,
                  bag: Optional[str] = None, executor: str = 'events',
-                 extra: Optional[Dict[str, Dict]] = None, views: bool = False):
+                 extra: Optional[Dict[str, Dict]] = None, views: bool = False,
+                 in_process: bool = True):
         import rclpy
         from auv_nn_control.ros.controller_node import ControllerNode
         from auv_nn_control.ros.trajectory_node import TrajectoryNode
@@ -116,9 +122,14 @@ class LockstepRun:
         self.scenario = scenario
         self.context = rclpy.Context()
         rclpy.init(context=self.context)
-        n_rec, n_views = int(bag is not None), int(views)
-        params = _waits(node_parameters(scenario, kind, dt, duration), 1 + n_rec + n_views,
-                        1 + n_rec, 1 + n_rec, 1 + n_rec + n_views, n_rec, bag is not None)
+        n_views = int(views)
+        # In process, the recorder takes the loop's topics and the telemetry at their
+        # publishers (`IN_PROCESS`): the plant, trajectory node and controller wait for each
+        # other and the views only.  Over DDS, each waits for the recorder's subscriptions too.
+        n_dds = int(bag is not None and not in_process)
+        params = _waits(node_parameters(scenario, kind, dt, duration), 1 + n_dds + n_views,
+                        1 + n_dds, 1 + n_dds, 1 + n_dds + n_views, n_dds, bool(n_dds))
+        params['plant']['compiled'] = True      # the loop runs at the cost of its steps
         for name, vals in (extra or {}).items():
             params.setdefault(name, {}).update(vals)
         self.nodes = []
@@ -145,6 +156,11 @@ class LockstepRun:
                              'inertia': c['inertia']}, **params.get('views', {}))
                 self.views = self._node(ViewsNode, vals)
                 self.nodes.insert(-1, self.views)
+            if self.recorder is not None and in_process:
+                from auv_nn_control.ros.interfaces import TELEMETRY
+                taken = IN_PROCESS + tuple('/' + t.name for t in TELEMETRY)
+                self.recorder.record_in_process(
+                    pub for n in self.nodes for pub in n.publishers if pub.topic_name in taken)
             self.executor = make_executor(self.context, executor)
             for n in self.nodes:
                 self.executor.add_node(n)

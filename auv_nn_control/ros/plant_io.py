@@ -96,11 +96,11 @@ def make_plant(p: dict) -> Plant:
     try:
         current = OceanCurrent(p['current'], p['current_sigma'], p['current_time_constant'],
                                p['current_seed'])
-        # The node is bound by its messages, not the model: plain Python spares each plant
-        # process numba's import (same results to the bit, `auv_sim.simulator.Plant`).
+        # Plain Python by default spares a plant process numba's import; both give the same
+        # results to the bit (`auv_sim.simulator.Plant`).
         return Plant(load_vehicle(p['vehicle']), p['eta0'], p['nu0'], current=current,
                      substeps=p['substeps'], events=load_events(p['disturbances']),
-                     compiled=False)
+                     compiled=p['compiled'])
     except (ValueError, PlantError) as exc:
         raise ValueError(f'parameter vehicle / initial state / disturbances: {exc}') from exc
 

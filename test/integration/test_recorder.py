@@ -29,6 +29,7 @@ import subprocess
 import sys
 import time
 
+from auv_nn_control.bags.reading import iter_raw
 from auv_nn_control.bags.recording import bag_topics, read_bag
 from auv_nn_control.ros.common import OK, WARN
 from auv_nn_control.ros.recorder_node import RecorderError, RecorderNode
@@ -396,7 +397,6 @@ def test_demo_bag_has_the_loop_at_every_step_and_telemetry_at_100_hz(tmp_path):
     topic at >= 100 Hz of simulated time, from step 0 to the last 10 ms, on the steps the
     controller computed.
     """
-    from auv_nn_control.bags.reading import iter_raw
     from auv_nn_control.ros.demo import LockstepRun
     from auv_nn_control.ros.interfaces import TELEMETRY
     from auv_nn_control.sim.scenario import load_scenario
@@ -645,3 +645,76 @@ def test_real_time_full_rate_run_ends_cleanly_on_sigint(tmp_path, ros_env):
     last = data[-1][1].header.stamp
     assert last.sec + last.nanosec * 1e-9 > 5.0
     print(f'real time, 60 s: {counts["/odom"]} odom recorded ({counts["/odom"] / 60:.0f} Hz)')
+
+
+def test_in_process_publishers_are_recorded_once_at_the_publish_call(context, tmp_path):
+    """
+    ``record_in_process``: every message of a taken publisher is in the bag once, its bytes.
+
+    The topic's DDS subscription is dropped (a second publisher in another node of the
+    process is taken too); a message object is serialized; a lifecycle publisher is recorded
+    only while active; a topic under a ``ns/*`` prefix is taken before it was discovered; an
+    error of the recording is a warning, never an exception in the publisher's node.
+    """
+    from rclpy.lifecycle import LifecycleNode
+    from rclpy.serialization import serialize_message
+    h = Harness(context, SingleThreadedExecutor)
+    try:
+        rec = recorder(h, tmp_path / 'bag', ['/odom', '/wrench', 'extra/*'],
+                       stamp_source='header')
+        pub_node = h.add(rclpy.create_node('pub', context=context))
+        other = h.add(LifecycleNode('other', context=context))
+        pub = pub_node.create_publisher(Odometry, 'odom', PUB_QOS)
+        pub2 = other.create_publisher(Odometry, 'odom', PUB_QOS)
+        lpub = other.create_lifecycle_publisher(WrenchStamped, 'wrench', PUB_QOS)
+        extra = pub_node.create_publisher(Float64MultiArray, 'extra/e', PUB_QOS)
+        assert '/odom' in rec.subscribed()
+        taken = rec.record_in_process([pub, pub2, lpub, extra])
+        assert sorted(taken) == ['/extra/e', '/odom', '/odom', '/wrench']
+        assert '/odom' not in rec.subscribed() and '/wrench' not in rec.subscribed()
+        sent = []
+        for k in range(20):
+            data = serialize_message(odom(k))
+            (pub if k % 2 else pub2).publish(data if k % 3 else odom(k))
+            sent.append(data)
+        w = WrenchStamped()
+        w.header.stamp = stamp(10**9)
+        lpub.publish(w)                         # inactive: neither sent nor recorded
+        lpub.on_activate(None)
+        w.header.stamp = stamp(10**9 + 5 * 10**6)
+        lpub.publish(w)
+        extra.publish(Float64MultiArray(data=[1.0, 2.0]))
+        for _ in range(20):
+            h.executor.spin_once(timeout_sec=0.01)
+        assert rec.counts['/odom'] == 20 and rec.counts['/wrench'] == 1
+        assert rec.counts['/extra/e'] == 1
+        rec.rec.topics['/odom'].stamp = lambda data: 1 // 0     # a recording that fails
+        pub.publish(sent[0])                    # sent; a warning, not recorded
+        assert rec.counts['/odom'] == 20
+        rec.close_bag()
+    finally:
+        h.close()
+    got = list(iter_raw(tmp_path / 'bag'))
+    assert [bytes(d) for t, _, d in got if t == '/odom'] == sent
+    assert [t_ns for t, t_ns, _ in got if t == '/wrench'] == [10**9 + 5 * 10**6]
+
+
+def test_demo_bag_in_process_equals_the_bag_recorded_over_dds(tmp_path):
+    """The demo's in-process recording writes the messages the DDS recording writes."""
+    from auv_nn_control.ros.demo import LockstepRun
+    from auv_nn_control.sim.scenario import load_scenario
+    bags = {}
+    for in_process in (True, False):
+        bag = tmp_path / f'demo_{in_process}'
+        run = LockstepRun(load_scenario('paper'), dt=0.001, duration=0.1, bag=str(bag),
+                          in_process=in_process)
+        try:
+            assert run.spin(timeout=120.0)
+            local = sorted(t.name for t in run.recorder.rec.topics.values() if t.local)
+        finally:
+            run.close()
+        bags[in_process] = sorted((t, t_ns, bytes(d)) for t, t_ns, d in iter_raw(bag)
+                                  if t != '/diagnostics')
+        assert (local != []) == in_process
+    assert len(bags[True]) > 5 * 100
+    assert bags[True] == bags[False]

@@ -182,6 +182,40 @@ def test_chunks_are_flushed_while_writing(tmp_path):
     assert len(read_bag(path)['/odom']) == 200
 
 
+@pytest.mark.parametrize('chunk_size', [16 * 1024, 4 * 2**20])
+def test_fast_message_records_are_the_bytes_rosbags_writes(tmp_path, monkeypatch, chunk_size):
+    """
+    BagWriter's bag equals the one of rosbags' own ``Writer.write``, byte for byte.
+
+    Out-of-order times, two sizes of message and chunks closed both by the bag's size limit
+    (16 KiB) and by rosbags' own 1 MiB limit inside ``write`` (a 4 MiB limit).
+    """
+    from rosbags.rosbag2 import Writer
+    from rosbags.rosbag2.storage_mcap import McapWriter
+    rng = np.random.default_rng(3)
+    times = rng.integers(0, 10**9, 3000)
+
+    def write(root: Path) -> Path:
+        path = root / 'bag'
+        with BagWriter(path, chunk_size=chunk_size, max_chunk_age=None) as bag:
+            bag.add_topic('/odom', ODOM)
+            bag.add_topic('/wrench', WRENCH)
+            for k, t in enumerate(times.tolist()):
+                if k % 3:
+                    bag.write('/wrench', t, wrench_cdr(k))
+                else:
+                    bag.write('/odom', t, odom_cdr(k))
+        return path
+
+    fast = write(tmp_path / 'fast')
+    monkeypatch.setattr(recording._McapStorage, 'write', McapWriter.write)
+    monkeypatch.setattr(recording._Writer, 'write', Writer.write)
+    reference = write(tmp_path / 'reference')
+    for name in ('bag_0.mcap', 'metadata.yaml'):
+        assert (fast / name).read_bytes() == (reference / name).read_bytes(), name
+    assert len(read_bag(fast)['/wrench']) == 2000
+
+
 def test_writer_errors(tmp_path, bag):
     with pytest.raises(BagError, match='exists already'):
         BagWriter(bag)
