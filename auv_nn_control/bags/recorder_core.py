@@ -51,7 +51,7 @@ from auv_nn_control.bags.recording import BagError, BagWriter
 from auv_nn_control.outputs import OutputError, prepare_bag_dir
 
 __all__ = ['HOLD_LIMIT', 'QUIET', 'Recording', 'RecorderError', 'TopicBook', 'drain',
-           'normalize_type', 'open_bag', 'parameter_error', 'stamp_reader', 'static_types',
+           'normalize_type', 'open_bag', 'parameter_error', 'stamp_reader', 'static_types', 'tap',
            'topic_entries']
 
 #: Messages held before the first stamp in ``header`` mode; beyond, they are logged at 0.
@@ -361,6 +361,26 @@ class Recording:
         if waiting and waited > 5.0:
             return 'warn', f'{len(waiting)} topics without a known type', values
         return 'ok', f'recording {self.message_count} messages', values
+
+
+def tap(send: Callable, topic: TopicBook, receive: Callable, active: Callable[[], bool],
+        serialize: Callable, warn: Callable[[str], None]) -> Callable:
+    """
+    Return a ``publish(msg)`` that sends with ``send`` and records what it sent on ``topic``.
+
+    ``receive(topic, data)`` records; nothing is recorded while ``active()`` is False (an
+    inactive lifecycle publisher sends nothing); a message object is recorded as
+    ``serialize(msg)``; an error of the recording is ``warn``-ed, never raised to the sender.
+    """
+    def publish(msg) -> None:
+        send(msg)
+        if not active():
+            return
+        try:
+            receive(topic, msg if isinstance(msg, bytes) else serialize(msg))
+        except Exception as exc:  # the publishing node must not fail on the bag
+            warn(f'{topic.name}: not recorded: {exc!r}')
+    return publish
 
 
 def drain(takers: List[Tuple[TopicBook, Callable[[], Optional[bytes]]]],

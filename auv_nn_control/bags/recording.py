@@ -60,8 +60,7 @@ BAG_VERSION = 9
 #: Close the pending MCAP chunk once it holds this many bytes (rosbags' own limit is 1 MiB).
 #: The 1 kHz loop writes about 1.5 kB per step, so 256 KiB is about 0.17 s of data.
 DEFAULT_CHUNK_SIZE = 256 * 1024
-#: An MCAP Message record's opcode and length, then channel id, sequence (0, as rosbags), log
-#: time and publish time (both the message's time); the fields before the data take 22 bytes.
+#: An MCAP Message record: opcode, length, channel, sequence 0, log and publish time, data.
 _MESSAGE_HEAD = struct.Struct('<BQHIQQ')
 _MESSAGE_FIELDS = 2 + 4 + 8 + 8
 #: Close the pending MCAP chunk once its first message is this old (wall clock, s).
@@ -193,12 +192,7 @@ class _McapStorage(McapWriter):
         self.bio.commit()
 
     def write(self, connection, timestamp: int, data) -> None:
-        """
-        Write one Message record as ``McapWriter.write`` does, in one pack and two writes.
-
-        The same bytes, chunk index and statistics (test_recording); rosbags builds each
-        record in a new BytesIO of five small writes, which was most of a message's cost.
-        """
+        """``McapWriter.write`` in one pack and two writes: the same bytes (test_recording)."""
         if timestamp < self.message_start_time:
             self.message_start_time = timestamp
         if timestamp > self.message_end_time:
@@ -228,13 +222,7 @@ class _Writer(Writer):
     STORAGE_PLUGINS = {**Writer.STORAGE_PLUGINS, StoragePlugin.MCAP: _McapStorage}
 
     def write(self, connection, timestamp: int, data) -> None:
-        """
-        ``Writer.write`` without its checks, which `BagWriter.write` has made already.
-
-        The connection is one of ours (rosbags looks for it in a list, comparing every
-        field) and a bag of ours never compresses per message; the counts and times kept are
-        the same.
-        """
+        """``Writer.write`` without its search of the connection list: the same bag, faster."""
         self.storage.write(connection, timestamp, data)
         self.counts[connection.id] += 1
         if timestamp < self.min_timestamp:
@@ -299,40 +287,17 @@ class BagWriter:
 
     # ----------------------------------------------------------------------------------------
 
-    @property
-    def path(self) -> Path:
-        """Bag directory."""
-        return self._path
-
-    @property
-    def mcap_path(self) -> Path:
-        """The ``.mcap`` storage file inside the bag directory (``<name>_0.mcap``)."""
-        return self._path / f'{self._path.name}_0.mcap'
-
-    @property
-    def closed(self) -> bool:
-        """Whether ``close()`` has run."""
-        return self._closed
-
-    @property
-    def failed(self) -> Optional[str]:
-        """Why writing stopped (a write error), or None."""
-        return self._failed
-
-    @property
-    def dropped(self) -> int:
-        """Messages accepted but not kept because of a write error."""
-        return self._dropped
-
-    @property
-    def counts(self) -> Dict[str, int]:
-        """Messages kept per topic (a copy)."""
-        return dict(self._counts)
-
-    @property
-    def message_count(self) -> int:
-        """Messages kept in total."""
-        return sum(self._counts.values())
+    path = property(lambda self: self._path, doc='Bag directory.')
+    mcap_path = property(lambda self: self._path / f'{self._path.name}_0.mcap',
+                         doc='The ``<name>_0.mcap`` storage file in the bag directory.')
+    closed = property(lambda self: self._closed, doc='Whether ``close()`` has run.')
+    failed = property(lambda self: self._failed,
+                      doc='Why writing stopped (a write error), or None.')
+    dropped = property(lambda self: self._dropped,
+                       doc='Messages accepted but not kept because of a write error.')
+    counts = property(lambda self: dict(self._counts), doc='Messages kept per topic (a copy).')
+    message_count = property(lambda self: sum(self._counts.values()),
+                             doc='Messages kept in total.')
 
     @property
     def topics(self) -> Dict[str, str]:

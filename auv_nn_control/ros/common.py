@@ -63,10 +63,12 @@ def log_at(logger, level: str, text: str) -> None:
 
 def publish_if_read(pub, data) -> None:
     """
-    Publish ``data`` on ``pub`` if anything reads it: a matched subscription, or a recorder of
-    this process that takes the publisher's messages (``pub.in_process``,
-    `auv_nn_control.ros.recorder_node.RecorderNode.record_in_process`).  A plain publish,
-    without a lifecycle publisher's per-call check (its caller looks at the state once).
+    Publish ``data`` on ``pub`` if anything reads it.
+
+    A reader is a matched subscription, or a recorder of this process that takes the
+    publisher's messages (``pub.in_process``, `auv_nn_control.ros.recorder_graph.
+    take_publishers`).  A plain publish, without a lifecycle publisher's per-call check (its
+    caller looks at the state once).
     """
     if getattr(pub, 'in_process', False):
         pub.publish(data)

@@ -13,16 +13,20 @@
 # limitations under the License.
 
 
-"""The recorder's view of the ROS graph: message classes, subscription QoS, offered QoS."""
+"""The recorder's view of the ROS graph: message classes, QoS, publishers taken in process."""
 
 import importlib
+from typing import Callable, List, Optional
 
-from auv_nn_control.bags.recorder_core import TopicBook
+from auv_nn_control.bags.recorder_core import stamp_reader, tap, TopicBook
 from auv_nn_control.bags.recording import BagError, qos_profile
+from auv_nn_control.ros.interfaces import DIAGNOSTICS, type_name
 from rclpy.qos import (
     DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy)
+from rclpy.serialization import serialize_message
 
-__all__ = ['incompatible_publishers', 'message_class', 'offered_qos', 'subscription_qos', 'taker']
+__all__ = ['incompatible_publishers', 'message_class', 'offered_qos', 'subscription_qos',
+           'take_publishers', 'taker', 'typed']
 
 
 def message_class(typestore, msgtype: str) -> tuple:
@@ -100,3 +104,55 @@ def incompatible_publishers(node, topics, warn_once) -> int:
                       'their messages are not recorded')
         total += topic.incompatible
     return total
+
+
+def typed(typestore, topic: TopicBook, msgtype: str, source: str,
+          warn: Callable[[str], None]) -> Optional[type]:
+    """Give ``topic`` its type and stamp reader; return the class, None if unrecordable."""
+    msg_class, why = message_class(typestore, msgtype)
+    if msg_class is None:
+        warn(f'{topic.name}: {why}; not recorded')
+        topic.msgtype, topic.source = msgtype, 'unrecordable'
+        return None
+    topic.msgtype, topic.source = msgtype, source
+    topic.stamp = None if msgtype == DIAGNOSTICS.type_name else stamp_reader(msg_class)
+    return msg_class
+
+
+def _always() -> bool:
+    return True
+
+
+def take_publishers(node, rec, publishers, prefixes: List[str], book: Callable,
+                    set_type: Callable, receive: Callable, warn: Callable) -> List[str]:
+    """
+    Record what ``publishers`` (of nodes in this process) publish, at the publish call.
+
+    What rclcpp's intra-process communication does for a composed process: each message is
+    handed to ``receive(topic, data)`` (`Recording.receive`) by the publisher's ``publish``
+    (the bytes it sends, or the message serialized), instead of a DDS delivery and an executor
+    callback per message. A publisher is taken if the recording ``rec`` holds its topic, or the
+    topic lies under one of ``prefixes`` (then ``book(name)`` makes its `TopicBook`); the
+    topic's subscription of ``node`` is dropped, so each message is recorded once and the
+    topic takes nothing from other processes. The publisher is marked ``in_process``
+    (`auv_nn_control.ros.common.publish_if_read`); a lifecycle publisher is recorded while
+    active only, as it sends; an error of the recording is ``warn``-ed. Returns the topics.
+    """
+    taken = []
+    for pub in publishers:
+        name = pub.topic_name
+        topic = rec.topics.get(name)
+        if topic is None and any(name.startswith(p) for p in prefixes):
+            topic = rec.topics[name] = book(name)
+        if topic is None or rec.closed or rec.stopped:
+            continue
+        if topic.subscription is not None:
+            node.destroy_subscription(topic.subscription)
+            topic.subscription = None
+        if not topic.local and set_type(topic, type_name(pub.msg_type), 'in-process') is None:
+            continue
+        topic.local = pub.in_process = True
+        active = (lambda p=pub: p.is_activated) if hasattr(pub, 'is_activated') else _always
+        pub.publish = tap(pub.publish, topic, receive, active, serialize_message, warn)
+        taken.append(name)
+    return taken

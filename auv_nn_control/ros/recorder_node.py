@@ -16,21 +16,20 @@
 """
 Recorder node: writes the loop's topics into a bag laid out as ``ros2 bag record`` writes it.
 
-It subscribes with ``raw=True`` and writes the CDR bytes as received (`BagWriter`:
-metadata.yaml version 9 with the publishers' offered QoS, and ``<bag>_0.mcap``); the bag's
-clock (``stamp_source``), loss counting and closing are `auv_nn_control.bags.recorder_core`'s.
-Start-up: the parameters are checked and the bag directory created first (nothing subscribed if
-that fails); then every topic of known type is subscribed before anything else and the log says
-``subscribed to N topics``, so a plant waiting for the recorder starts step 0 only then. Types
-come from the graph (polled on a steady timer), else ``topic_types``, else ``DEFAULT_TYPES``.
-``ns/*`` records every topic under ``ns`` as it appears, except a lifecycle
-``transition_event`` (list it explicitly). In one process (`auv_nn_control.ros.demo`) the
-recorder can take topics from their publishers as they publish (`record_in_process`). No QoS
-event is armed (they deadlock rmw_fastrtps under the EventsExecutor). Shutdown (SIGINT,
-SIGTERM): ``close()`` drains what was received but not delivered yet (at most
-``drain_timeout``) and closes the bag; after SIGKILL see ``auv-nn bag repair``. A write error:
-one error line, the bag closed, exit 1. Bad parameters: one line, exit 2. An existing
-``bag_path`` is refused unless ``overwrite``, and then only a bag of ours is replaced.
+It subscribes with ``raw=True`` and writes the CDR bytes as received (`BagWriter`: metadata.yaml
+version 9 with the publishers' offered QoS, and ``<bag>_0.mcap``); the bag's clock
+(``stamp_source``), loss counting and closing are `auv_nn_control.bags.recorder_core`'s.
+Start-up: the parameters are checked and the bag directory created first (nothing subscribed
+if that fails); then every topic of known type is subscribed before anything else and the log
+says ``subscribed to N topics``, so a plant waiting for the recorder starts step 0 only then.
+Types come from the graph (polled on a steady timer), else ``topic_types``, else
+``DEFAULT_TYPES``. ``ns/*`` records every topic under ``ns`` as it appears, except a lifecycle
+``transition_event`` (list it explicitly). No QoS event is armed (they deadlock rmw_fastrtps
+under the EventsExecutor). Shutdown (SIGINT, SIGTERM): ``close()`` drains what was received
+but not delivered yet (at most ``drain_timeout``) and closes the bag; after SIGKILL see
+``auv-nn bag repair``. A write error: one error line, the bag closed, exit 1. Bad parameters:
+one line, exit 2. An existing ``bag_path`` is refused unless ``overwrite``, and then only a bag
+of ours is replaced.
 """
 
 from datetime import datetime
@@ -39,23 +38,21 @@ import time
 from typing import Dict, List, Optional
 
 from auv_nn_control.bags.recorder_core import (
-    drain, open_bag, parameter_error, RecorderError, Recording, stamp_reader, static_types,
-    topic_entries, TopicBook)
+    drain, open_bag, parameter_error, RecorderError, Recording, static_types, topic_entries,
+    TopicBook)
 from auv_nn_control.bags.recording import default_typestore
 from auv_nn_control.ros.common import Diagnostics, ERROR, OK, run_node, WARN, WindowedCounter
-from auv_nn_control.ros.interfaces import DIAGNOSTICS, type_name
 from auv_nn_control.ros.node_params import (
     DEFAULT_TOPICS, DEFAULT_TYPES, RECORDER_PARAMS, STAMP_SOURCES)
 from auv_nn_control.ros.parameters import declare_all, ParameterError
 from auv_nn_control.ros.recorder_graph import (
-    incompatible_publishers, message_class, offered_qos, subscription_qos, taker)
+    incompatible_publishers, offered_qos, subscription_qos, take_publishers, taker, typed)
 from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.executors import ExternalShutdownException
 from rclpy.logging import get_logger
 from rclpy.node import Node
 from rclpy.qos import ReliabilityPolicy
-from rclpy.serialization import serialize_message
 from rclpy.task import Future
 
 __all__ = ['DEFAULT_TOPICS', 'DEFAULT_TYPES', 'RECORDER_PARAMS', 'RecorderError', 'RecorderNode',
@@ -144,52 +141,10 @@ class RecorderNode(Node):
                 if t.subscription is not None}
 
     def record_in_process(self, publishers) -> List[str]:
-        """
-        Record what ``publishers`` (of nodes in this process) publish, at the publish call.
-
-        What rclcpp's intra-process communication does for a composed process: each message is
-        handed to the recording by the publisher's ``publish`` (the bytes it sends, or the
-        message serialized), instead of a DDS delivery and an executor callback per message.
-        A publisher is taken if this recorder records its topic (listed, or under a ``ns/*``
-        prefix); the topic's subscription is dropped, so each message is recorded once and the
-        topic takes nothing from other processes.  The publisher is marked ``in_process``
-        (`auv_nn_control.ros.common.publish_if_read`); a lifecycle publisher is recorded while
-        active only, as it sends.  Returns the topics taken.
-        """
-        rec, taken = self.rec, []
-        for pub in publishers:
-            name = pub.topic_name
-            topic = rec.topics.get(name)
-            if topic is None and any(name.startswith(p) for p in self._prefixes):
-                topic = rec.topics[name] = self._book(name)
-            if topic is None or rec.closed or rec.stopped:
-                continue
-            if topic.subscription is not None:
-                self.destroy_subscription(topic.subscription)
-                topic.subscription = None
-            if not topic.local and self._typed(topic, type_name(pub.msg_type),
-                                               'in-process') is None:
-                continue
-            topic.local = True
-            pub.publish = self._tap(pub, topic)
-            pub.in_process = True
-            taken.append(name)
-        return taken
-
-    def _tap(self, pub, topic: TopicBook):
-        """Return ``pub.publish`` that also records each message it sends on ``topic``."""
-        send, receive, now_ns = pub.publish, self.rec.receive, self._now_ns
-        lifecycle = hasattr(pub, 'is_activated')
-
-        def publish(msg) -> None:
-            send(msg)
-            if lifecycle and not pub.is_activated:
-                return
-            try:
-                receive(topic, msg if isinstance(msg, bytes) else serialize_message(msg), now_ns)
-            except Exception as exc:  # the publishing node must not fail on the bag
-                self._warn_once(f'{topic.name}: not recorded: {exc!r}')
-        return publish
+        """Record what ``publishers`` of this process publish, at the call (`take_publishers`)."""
+        kind, rec = partial(typed, self._typestore, warn=self._warn_once), self.rec
+        return take_publishers(self, rec, publishers, self._prefixes, self._book, kind,
+                               partial(rec.receive, now_ns=self._now_ns), self._warn_once)
 
     def close(self) -> None:
         """Write what was received but not taken yet (``drain_timeout``), then close the bag."""
@@ -258,7 +213,7 @@ class RecorderNode(Node):
                 f'{source} type {msgtype}')
             self.destroy_subscription(topic.subscription)
             topic.subscription = None
-        msg_class = self._typed(topic, msgtype, source)
+        msg_class = typed(self._typestore, topic, msgtype, source, self._warn_once)
         if msg_class is None:
             return
         qos = subscription_qos(self, topic.name, self._depth)
@@ -267,17 +222,6 @@ class RecorderNode(Node):
             msg_class, topic.name, partial(self.rec.receive, topic, now_ns=self._now_ns), qos,
             event_callbacks=_NO_EVENTS, raw=True)
         self.get_logger().debug(f'subscribed to {topic.name} [{msgtype}] ({source})')
-
-    def _typed(self, topic: TopicBook, msgtype: str, source: str):
-        """Give ``topic`` its type and stamp reader; return the class, None if unrecordable."""
-        msg_class, why = message_class(self._typestore, msgtype)
-        if msg_class is None:
-            self._warn_once(f'{topic.name}: {why}; not recorded')
-            topic.msgtype, topic.source = msgtype, 'unrecordable'
-            return None
-        topic.msgtype, topic.source = msgtype, source
-        topic.stamp = None if msgtype == DIAGNOSTICS.type_name else stamp_reader(msg_class)
-        return msg_class
 
     def _now_ns(self) -> int:
         return self.get_clock().now().nanoseconds

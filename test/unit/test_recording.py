@@ -185,7 +185,7 @@ def test_chunks_are_flushed_while_writing(tmp_path):
 @pytest.mark.parametrize('chunk_size', [16 * 1024, 4 * 2**20])
 def test_fast_message_records_are_the_bytes_rosbags_writes(tmp_path, monkeypatch, chunk_size):
     """
-    BagWriter's bag equals the one of rosbags' own ``Writer.write``, byte for byte.
+    The bag of `BagWriter` equals the one of rosbags' own ``Writer.write``, byte for byte.
 
     Out-of-order times, two sizes of message and chunks closed both by the bag's size limit
     (16 KiB) and by rosbags' own 1 MiB limit inside ``write`` (a 4 MiB limit).
