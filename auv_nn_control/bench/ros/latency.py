@@ -25,6 +25,7 @@ the per-block percentiles.  Goal, at both rates: p50 <= `P50_RATIO` times the ec
 p99 <= the echo's p99 + `P99_MARGIN_US` (pooled values).
 """
 
+import gc
 from pathlib import Path
 import struct
 import sys
@@ -243,7 +244,12 @@ def _connect(ex, probe: _Probe, procs: dict, logs: dict) -> None:
 
 
 def _measure(ex, probe: _Probe, rate: float, blocks: int, seconds: float) -> List[dict]:
-    """Alternate blocks of both targets at ``rate``; return the rows of that rate."""
+    """
+    Alternate blocks of both targets at ``rate``; return the rows of that rate.
+
+    The probe's own garbage collector is off during a block: in the bench process a full
+    collection takes up to 35 ms, a pause the probe would charge to the target it times.
+    """
     n = max(20, int(round(seconds * rate * (0.25 if rate > 200.0 else 1.0))))
     res = {'ctl': [], 'echo': []}
     lost = {'ctl': 0, 'echo': 0}
@@ -251,7 +257,12 @@ def _measure(ex, probe: _Probe, rate: float, blocks: int, seconds: float) -> Lis
         for k in (('echo', 'ctl') if b % 2 == 0 else ('ctl', 'echo')):
             _run_block(ex, probe, _NS[k], rate, max(5, int(0.1 * rate)), record=False)
             first = len(probe.lat[_NS[k]])
-            lost[k] += _run_block(ex, probe, _NS[k], rate, n)
+            gc.collect()
+            gc.disable()
+            try:
+                lost[k] += _run_block(ex, probe, _NS[k], rate, n)
+            finally:
+                gc.enable()
             res[k].append(probe.lat[_NS[k]][first:])
     return _latency_rows(rate, res, lost)
 
