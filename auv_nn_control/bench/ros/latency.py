@@ -247,8 +247,9 @@ def _measure(ex, probe: _Probe, rate: float, blocks: int, seconds: float) -> Lis
     """
     Alternate blocks of both targets at ``rate``; return the rows of that rate.
 
-    The probe's own garbage collector is off during a block: in the bench process a full
-    collection takes up to 35 ms, a pause the probe would charge to the target it times.
+    The probe's own garbage collector is off during a block: in the bench process, with the
+    objects of the rows before, a full collection pauses the probe for milliseconds, which it
+    would charge to the target it times.
     """
     n = max(20, int(round(seconds * rate * (0.25 if rate > 200.0 else 1.0))))
     res = {'ctl': [], 'echo': []}
