@@ -284,10 +284,16 @@ def test_plant_refuses_use_sim_time(tmp_path, ros_env):
 
 
 def test_plant_ends_after_duration_with_a_last_status(tmp_path, ros_env):
-    """After duration the plant logs the end, publishes a final status and exits 0."""
+    """
+    After duration the plant logs the end, publishes a final status and exits 0.
+
+    7 s: a participant whose first announcements were lost on a loaded machine is found at
+    the next periodic one, 3 s later; the final status is only seen once the listener has
+    found the plant.
+    """
     listener = DiagnosticsListener('plant: odom')
     proc = _start([BIN / 'plant_node', '--ros-args', '-p', 'mode:=realtime', '-p',
-                   'rate:=100.0', '-p', 'duration:=3.0'], ros_env, tmp_path / 'plant.log')
+                   'rate:=100.0', '-p', 'duration:=7.0'], ros_env, tmp_path / 'plant.log')
     try:
         listener.spin_until(proc, 60.0)
         listener.spin_until(proc, 0.5, lambda: False)
@@ -297,10 +303,10 @@ def test_plant_ends_after_duration_with_a_last_status(tmp_path, ros_env):
         listener.close()
     log = (tmp_path / 'plant.log').read_text()
     assert rc == 0, log
-    assert 'finished: 300 steps' in log, log
+    assert 'finished: 700 steps' in log, log
     finals = [s for s in listener.statuses if s[1] == 'finished']
     assert finals, f'no final status on /diagnostics: {listener.statuses}'
-    assert finals[-1][0] == 0 and finals[-1][2]['step'] == '300'
+    assert finals[-1][0] == 0 and finals[-1][2]['step'] == '700'
 
 
 def test_lockstep_plant_gives_up_with_nonzero_exit(tmp_path, ros_env):
