@@ -40,9 +40,9 @@ PLANT_PARAMS = [
     ParamSpec('rate', 1000.0, 'integration and publish rate', low=0.0, low_open=True,
               high=100000.0, read_only=True, unit='Hz'),
     ParamSpec('substeps', 1, 'RK4 sub-steps per step', 'int', low=1, high=1000),
-    ParamSpec('compiled', False, 'run the model compiled by numba (the same source and results '
-              'to the bit; a step costs about a third, the process about 110 MiB more and '
-              "numba's import); auv-nn demo sets it", 'bool', read_only=True),
+    ParamSpec('compiled', False, 'run the model compiled by numba (the same source, results '
+              "equal to the bit; a faster step for numba's import and memory in the process); "
+              'auv-nn demo sets it', 'bool', read_only=True),
     ParamSpec('mode', 'lockstep', 'lockstep (simulated time) or realtime (wall-clock timer)',
               'string', choices=('lockstep', 'realtime'), read_only=True),
     ParamSpec('publish_clock', True, 'publish /clock with the simulated time', 'bool',
