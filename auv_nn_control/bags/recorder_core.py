@@ -303,6 +303,20 @@ class Recording:
         lost = f' ({bag.dropped} dropped after the write error)' if bag.failed else ''
         self.logger().info(f'closed {bag.path}: {bag.message_count} messages{lost}')
 
+    def book_of(self, name: str, prefixes: List[str],
+                book: Callable[[str], TopicBook]) -> Optional[TopicBook]:
+        """
+        Return the book of a recorded topic, None if not recorded.
+
+        A topic under a prefix (``ns/*``) gets its book (``book(name)``) the first time, unless
+        it is a lifecycle ``transition_event``.
+        """
+        topic = self.topics.get(name)
+        if (topic is None and any(name.startswith(p) for p in prefixes)
+                and not name.endswith('/transition_event')):
+            topic = self.topics[name] = book(name)
+        return topic
+
     def discover(self, graph: Dict[str, List[str]], prefixes: List[str],
                  static: Dict[str, Tuple[str, str]], book: Callable[[str], TopicBook],
                  warn: Callable[[str], None]) -> List[Tuple[TopicBook, Optional[str], str]]:
@@ -315,9 +329,7 @@ class Recording:
         Every topic the graph shows is returned with source ``graph``.
         """
         for name in graph:
-            if (name not in self.topics and any(name.startswith(p) for p in prefixes)
-                    and not name.endswith('/transition_event')):
-                self.topics[name] = book(name)
+            self.book_of(name, prefixes, book)
         out = []
         for topic in list(self.topics.values()):
             types = graph.get(topic.name)

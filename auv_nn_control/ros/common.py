@@ -34,7 +34,7 @@ from rclpy.node import Node
 from rclpy.publisher import Publisher
 
 __all__ = [
-    'log_at', 'publish_if_read',
+    'is_read', 'log_at', 'publish_if_read',
     'Diagnostics', 'WindowedCounter', 'make_executor', 'run_node',
     'OK', 'WARN', 'ERROR',
 ]
@@ -74,6 +74,11 @@ def publish_if_read(pub, data) -> None:
         pub.publish(data)
     elif pub.get_subscription_count():
         Publisher.publish(pub, data)
+
+
+def is_read(pub) -> bool:
+    """Whether `publish_if_read` would publish on ``pub`` now (build a message only then)."""
+    return getattr(pub, 'in_process', False) or pub.get_subscription_count() > 0
 
 
 def make_executor(context=None, kind: str = 'events'):

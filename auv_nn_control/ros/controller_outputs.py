@@ -38,7 +38,7 @@ answer waits until ``wrench`` (``wait_for_subscribers``) and each telemetry topi
 import math
 
 from auv_nn_control.core.telemetry import TelemetryGate
-from auv_nn_control.ros.common import publish_if_read
+from auv_nn_control.ros.common import is_read, publish_if_read
 from auv_nn_control.ros.conversions import array_codec, twist_codec, wrench_codec
 from auv_nn_control.ros.guard import guarded
 from auv_nn_control.ros.interfaces import LOOP_QOS, TELEMETRY, WEIGHTS_LAYOUT, WRENCH
@@ -157,6 +157,7 @@ class Outputs:
                                     ('tau_cmd', self._body, out.tau_cmd),
                                     ('error', self._twist, out.e), ('s', self._twist, out.s)):
             publish_if_read(tele[name], codec.encode(t_ns, values))
-        weights = [t_ns / 1_000_000_000] + out.weight_norms.tolist()
-        weights += [float(out.saturated), float(out.adapted)]
-        publish_if_read(tele['weights'], self._weights.encode(None, weights))
+        if is_read(tele['weights']):
+            weights = [t_ns / 1_000_000_000] + out.weight_norms.tolist()
+            weights += [float(out.saturated), float(out.adapted)]
+            publish_if_read(tele['weights'], self._weights.encode(None, weights))

@@ -131,19 +131,17 @@ def take_publishers(node, rec, publishers, prefixes: List[str], book: Callable,
     What rclcpp's intra-process communication does for a composed process: each message is
     handed to ``receive(topic, data)`` (`Recording.receive`) by the publisher's ``publish``
     (the bytes it sends, or the message serialized), instead of a DDS delivery and an executor
-    callback per message. A publisher is taken if the recording ``rec`` holds its topic, or the
-    topic lies under one of ``prefixes`` (then ``book(name)`` makes its `TopicBook`); the
-    topic's subscription of ``node`` is dropped, so each message is recorded once and the
-    topic takes nothing from other processes. The publisher is marked ``in_process``
+    callback per message. A publisher is taken if the recording ``rec`` records its topic
+    (`Recording.book_of`: listed, or under one of ``prefixes``); the topic's subscription of
+    ``node`` is dropped, so each message is recorded once and the topic takes nothing from
+    other processes. The publisher is marked ``in_process``
     (`auv_nn_control.ros.common.publish_if_read`); a lifecycle publisher is recorded while
     active only, as it sends; an error of the recording is ``warn``-ed. Returns the topics.
     """
     taken = []
     for pub in publishers:
         name = pub.topic_name
-        topic = rec.topics.get(name)
-        if topic is None and any(name.startswith(p) for p in prefixes):
-            topic = rec.topics[name] = book(name)
+        topic = rec.book_of(name, prefixes, book)
         if topic is None or rec.closed or rec.stopped:
             continue
         if topic.subscription is not None:

@@ -668,8 +668,9 @@ def test_in_process_publishers_are_recorded_once_at_the_publish_call(context, tm
         pub2 = other.create_publisher(Odometry, 'odom', PUB_QOS)
         lpub = other.create_lifecycle_publisher(WrenchStamped, 'wrench', PUB_QOS)
         extra = pub_node.create_publisher(Float64MultiArray, 'extra/e', PUB_QOS)
+        event = pub_node.create_publisher(Float64MultiArray, 'extra/transition_event', PUB_QOS)
         assert '/odom' in rec.subscribed()
-        taken = rec.record_in_process([pub, pub2, lpub, extra])
+        taken = rec.record_in_process([pub, pub2, lpub, extra, event])   # ns/* skips events
         assert sorted(taken) == ['/extra/e', '/odom', '/odom', '/wrench']
         assert '/odom' not in rec.subscribed() and '/wrench' not in rec.subscribed()
         sent = []
